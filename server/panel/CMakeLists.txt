@@ -1,0 +1,29 @@
+# vortexd_panel: the 3-D unsteady source-doublet panel method as a plain C++ library.
+# Public headers live in include/vortexd/panel/; sources in src/. No gRPC here.
+set(VORTEXD_PANEL_SOURCES
+  src/surface.cpp
+  src/influence.cpp
+  src/body.cpp
+  src/airfoil.cpp
+  src/wing.cpp
+  src/sphere.cpp
+  src/gmsh.cpp
+  src/vtk.cpp
+  src/wake.cpp
+  src/solver.cpp
+  src/loads.cpp
+)
+set(_present "")
+foreach(f IN LISTS VORTEXD_PANEL_SOURCES)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${f})
+    list(APPEND _present ${f})
+  endif()
+endforeach()
+add_library(vortexd_panel ${_present})
+add_library(vortexd::panel ALIAS vortexd_panel)
+target_include_directories(vortexd_panel PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(vortexd_panel PUBLIC Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)
+target_compile_features(vortexd_panel PUBLIC cxx_std_20)
+set_target_properties(vortexd_panel PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,0 +1,72 @@
+// Influence of constant-strength source and doublet panels, and of vortex segments.
+//
+// Contract
+// - Sign conventions (unit strength, point x, panel with outward unit normal n):
+//     source   phi_s(x) = -1/(4 pi) * integral 1/|x - y| dS_y         (outflow sigma per area)
+//     doublet  phi_d(x) = +1/(4 pi) * integral n.(x - y)/|x - y|^3 dS_y = Omega_n(x) / (4 pi)
+//   where Omega_n is the solid angle of the panel seen from x, positive on the side n points to.
+//   Hence phi_d -> +1/2 just outside the panel and -1/2 just inside, and the potential jumps
+//   by the doublet strength mu across the sheet (mu = phi_outside - phi_inside); the normal
+//   velocity of a source sheet jumps by sigma. For a closed surface the doublet influences at
+//   an interior point sum to -1.
+// - A doublet panel of strength mu induces the velocity of a vortex ring of circulation mu run
+//   clockwise seen from the side n points to (Katz and Plotkin, Low-Speed Aerodynamics, 10.4).
+// - Exact near field: the doublet is the solid angle of the true corners, split into two
+//   triangles (Van Oosterom and Strackee 1983), so non-planar quadrilaterals stay watertight;
+//   the source uses the panel projected onto its mean plane (Hess and Smith 1967).
+// - Far field: beyond far_field_ratio * panel diameter from the centroid a panel is replaced by
+//   a point source / point doublet of the same total strength (Katz and Plotkin 10.4); the
+//   relative error of a single coefficient there is below about 1% at ratio 5, 0.1% at 15.
+// - Vortex desingularisation: a vortex segment of length l at perpendicular distance h induces
+//   Biot-Savart velocity with h^2 replaced by h^2 + core^2 (a Rosenhead-Moore-type core), so
+//   velocities stay finite on and near filaments; core = 0 gives the singular law, with points
+//   on a filament returning zero. Source-panel velocities are regularised the same way on edges.
+// - Everything here is a pure function; thread-safe.
+#pragma once
+
+#include <array>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+namespace vortexd::panel {
+
+using Vector3 = Eigen::Vector3d;
+
+/// A panel in world coordinates with everything the kernels need precomputed.
+struct PanelData {
+  std::array<Vector3, 4> corner;   ///< true corners, counter-clockwise seen from outside
+  int corners = 4;                 ///< 3 or 4
+  Vector3 centroid = Vector3::Zero();
+  Vector3 normal = Vector3::Zero();  ///< unit, outward
+  double area = 0.0;
+  double diameter = 0.0;
+  // Projection onto the mean plane through the centroid, for the source kernel.
+  std::array<Vector3, 4> flat;       ///< projected corners
+  std::array<Vector3, 4> edge_normal;///< in-plane unit normal of edge k, pointing out of the panel
+  std::array<double, 4> edge_length{};
+};
+
+/// Builds PanelData from up to four corners (corners == 3 ignores c[3]).
+PanelData make_panel(const std::array<Vector3, 4>& c, int corners);
+
+/// Unit-strength potentials at x. far_field_ratio <= 0 disables the far-field approximation.
+double source_potential(const PanelData& p, const Vector3& x, double far_field_ratio);
+double doublet_potential(const PanelData& p, const Vector3& x, double far_field_ratio);
+/// Both at once, sharing distances (the assembly kernel).
+void source_doublet_potential(const PanelData& p, const Vector3& x, double far_field_ratio,
+                              double* source, double* doublet);
+
+/// Unit-strength velocities at x. On the panel itself these are principal values.
+Vector3 source_velocity(const PanelData& p, const Vector3& x, double far_field_ratio, double core);
+Vector3 doublet_velocity(const PanelData& p, const Vector3& x, double far_field_ratio, double core);
+
+/// Velocity at x of a straight vortex segment a -> b of unit circulation (right-hand rule about
+/// a -> b), desingularised with the given core radius (m).
+Vector3 vortex_segment_velocity(const Vector3& a, const Vector3& b, const Vector3& x, double core);
+
+/// Signed solid angle of triangle (a, b, c) seen from x, positive on the side of the normal
+/// (b - a) x (c - a). Range (-2 pi, 2 pi].
+double triangle_solid_angle(const Vector3& a, const Vector3& b, const Vector3& c, const Vector3& x);
+
+}  // namespace vortexd::panel

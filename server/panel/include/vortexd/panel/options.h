@@ -1,0 +1,74 @@
+// Options of a simulation: parameters, never state. Validated once, at the boundary.
+//
+// Contract
+// - Every field has a documented default; validate() throws std::invalid_argument with a
+//   message that names the field, the value given and what is required
+//   ("wake.row_length = -1: must be >= 0 (0 = automatic)").
+#pragma once
+
+#include <string>
+
+namespace vortexd::panel {
+
+enum class LinearSolver {
+  kBiCGSTAB,  ///< Eigen BiCGSTAB, diagonal preconditioner, warm-started from the last solution
+  kDenseLU,   ///< Eigen PartialPivLU: direct, O(N^3)
+};
+
+enum class SurfaceVelocity {
+  /// v = v_kinematic + grad(mu) (Maskew 1987; XFLR5's choice). The default: with the
+  /// least-squares gradient it converges at second order (sphere: max |dCp| 0.017 at 2400
+  /// panels, 0.003 rms) and gives near-field drag within 10% of the Trefftz-plane value.
+  kMaskew,
+  /// v = w + grad(mu)/2, w the principal value of the velocity of every panel and of the wake at
+  /// the collocation point (the paper's eq. for N. Marcov's formula). Identical in the continuum;
+  /// with constant-strength panels w is only first-order accurate (sphere: max |dCp| 0.05 at
+  /// 2400 panels, 0.03 rms, halving with the panel size) and costs four cached N x N velocity
+  /// matrices per body. Offered for comparison with the paper.
+  kMarcov,
+};
+// Sign note: the paper writes v = w - grad(mu)/2 and v = -grad(mu) with mu of the opposite sign
+// (mu = phi_inside - phi_outside); here mu = phi_outside - phi_inside (influence.h).
+
+enum class WakeMode {
+  kFree,        ///< wake nodes move with the local flow (wind + induced by bodies and wake)
+  kPrescribed,  ///< wake nodes move with the wind only (the unsteady "fixed wake")
+};
+
+struct SolverOptions {
+  LinearSolver linear_solver = LinearSolver::kBiCGSTAB;
+  double tolerance = 1e-10;    ///< BiCGSTAB relative residual (paper, Table 3)
+  int max_iterations = 20000;  ///< BiCGSTAB (paper, Table 3)
+  /// Point source/doublet beyond this many panel diameters (influence.h); 0 = exact everywhere.
+  double far_field_ratio = 5.0;
+  SurfaceVelocity surface_velocity = SurfaceVelocity::kMaskew;
+  int threads = 0;  ///< worker threads for assembly and wake convection; 0 = all cores
+};
+
+struct WakeOptions {
+  WakeMode mode = WakeMode::kFree;
+  /// Streamwise length of a shed wake row, m. The Kutta row (trailing edge to the first free
+  /// node row) grows with the flow and is cut into rows of at least this length once it is twice
+  /// as long, so rows never degenerate however small the time step. 0 = 0.1 x the lifting
+  /// surface's mean chord.
+  double row_length = 0.0;
+  /// At most this many rows; beyond it the two oldest rows merge (the far wake coarsens but is
+  /// never cut off, so the starting vortex stays where it was shed).
+  int max_rows = 100;
+  /// Vortex core radius of wake and body vortex rings evaluated at wake nodes and of wake rings
+  /// evaluated at body collocation points, m. 0 = 0.25 x row_length.
+  double core_radius = 0.0;
+  /// Length of the flat fixed wake of a steady solve, in multiples of the body's reference span.
+  double steady_length = 200.0;
+};
+
+struct Options {
+  double density = 1.225;  ///< fluid density, kg/m^3
+  SolverOptions solver;
+  WakeOptions wake;
+
+  /// Throws std::invalid_argument naming the first invalid field.
+  void validate() const;
+};
+
+}  // namespace vortexd::panel

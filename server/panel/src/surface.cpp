@@ -1,0 +1,204 @@
+#include "vortexd/panel/surface.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+#include <utility>
+
+namespace vortexd::panel {
+
+namespace {
+
+std::string where(const std::string& surface, const char* what, std::size_t index) {
+  std::ostringstream s;
+  s << "surface '" << surface << "': " << what << ' ' << index;
+  return s.str();
+}
+
+}  // namespace
+
+Surface::Surface(std::string name, SurfaceKind kind, std::vector<Vector3> nodes,
+                 std::vector<Panel> panels, std::vector<TrailingEdgeSegment> trailing_edges)
+    : name_(std::move(name)),
+      kind_(kind),
+      nodes_(std::move(nodes)),
+      panels_(std::move(panels)),
+      trailing_edges_(std::move(trailing_edges)) {
+  const int n = static_cast<int>(nodes_.size());
+  for (std::size_t i = 0; i < panels_.size(); ++i) {
+    const int corners = corner_count(i);
+    for (int k = 0; k < corners; ++k) {
+      if (panels_[i][k] < 0 || panels_[i][k] >= n) {
+        std::ostringstream s;
+        s << where(name_, "panel", i) << ": node index " << panels_[i][k] << " out of range [0, "
+          << n << ")";
+        throw GeometryError(s.str());
+      }
+    }
+  }
+  for (std::size_t t = 0; t < trailing_edges_.size(); ++t) {
+    const auto& te = trailing_edges_[t];
+    const int np = static_cast<int>(panels_.size());
+    if (te.node_a < 0 || te.node_a >= n || te.node_b < 0 || te.node_b >= n || te.upper_panel < 0 ||
+        te.upper_panel >= np || te.lower_panel < 0 || te.lower_panel >= np) {
+      throw GeometryError(where(name_, "trailing-edge segment", t) + ": index out of range");
+    }
+  }
+  compute_geometry();
+  compute_neighbours();
+}
+
+void Surface::set_nodes(std::vector<Vector3> nodes) {
+  if (nodes.size() != nodes_.size()) {
+    std::ostringstream s;
+    s << "surface '" << name_ << "': set_nodes expected " << nodes_.size() << " nodes, got "
+      << nodes.size();
+    throw GeometryError(s.str());
+  }
+  nodes_ = std::move(nodes);
+  compute_geometry();
+}
+
+void Surface::compute_geometry() {
+  geometry_.resize(panels_.size());
+  for (std::size_t i = 0; i < panels_.size(); ++i) {
+    const int c = corner_count(i);
+    PanelGeometry& g = geometry_[i];
+    const Vector3& p0 = nodes_[panels_[i][0]];
+    const Vector3& p1 = nodes_[panels_[i][1]];
+    const Vector3& p2 = nodes_[panels_[i][2]];
+    Vector3 normal_area;
+    if (c == 3) {
+      normal_area = 0.5 * (p1 - p0).cross(p2 - p0);
+      g.centroid = (p0 + p1 + p2) / 3.0;
+    } else {
+      const Vector3& p3 = nodes_[panels_[i][3]];
+      // Diagonal cross product: exact vector area of a (possibly non-planar) quadrilateral.
+      normal_area = 0.5 * (p2 - p0).cross(p3 - p1);
+      // Area-weighted centroid of the two triangles (0,1,2) and (0,2,3).
+      const double a1 = 0.5 * (p1 - p0).cross(p2 - p0).norm();
+      const double a2 = 0.5 * (p2 - p0).cross(p3 - p0).norm();
+      const Vector3 c1 = (p0 + p1 + p2) / 3.0, c2 = (p0 + p2 + p3) / 3.0;
+      g.centroid = (a1 + a2) > 0 ? Vector3((a1 * c1 + a2 * c2) / (a1 + a2))
+                                 : Vector3((p0 + p1 + p2 + p3) / 4.0);
+    }
+    g.area = normal_area.norm();
+    g.normal = g.area > 0 ? Vector3(normal_area / g.area) : Vector3::Zero();
+    Vector3 e = p1 - p0;
+    e -= e.dot(g.normal) * g.normal;
+    g.l = e.norm() > 0 ? Vector3(e.normalized()) : Vector3::UnitX();
+    g.m = g.normal.cross(g.l);
+    double d = 0.0;
+    for (int a = 0; a < c; ++a)
+      for (int b = a + 1; b < c; ++b)
+        d = std::max(d, (nodes_[panels_[i][a]] - nodes_[panels_[i][b]]).norm());
+    g.diameter = d;
+  }
+}
+
+void Surface::compute_neighbours() {
+  neighbours_.assign(panels_.size(), {-1, -1, -1, -1});
+  std::map<std::pair<int, int>, std::pair<int, int>> edge_owner;  // (min,max) -> (panel, edge)
+  for (std::size_t i = 0; i < panels_.size(); ++i) {
+    const int c = corner_count(i);
+    for (int k = 0; k < c; ++k) {
+      const int a = panels_[i][k], b = panels_[i][(k + 1) % c];
+      const auto key = std::minmax(a, b);
+      auto [it, inserted] = edge_owner.try_emplace({key.first, key.second}, static_cast<int>(i), k);
+      if (!inserted) {
+        const auto [j, kj] = it->second;
+        if (j >= 0) {
+          neighbours_[i][k] = j;
+          neighbours_[j][kj] = static_cast<int>(i);
+          it->second = {-2, -2};  // edge now has two owners; a third makes it non-manifold
+        } else {
+          neighbours_[i][k] = -2;
+        }
+      }
+    }
+  }
+}
+
+bool Surface::is_trailing_edge_pair(int i, int j) const {
+  for (const auto& te : trailing_edges_) {
+    if ((te.upper_panel == i && te.lower_panel == j) || (te.upper_panel == j && te.lower_panel == i))
+      return true;
+  }
+  return false;
+}
+
+bool Surface::is_closed() const {
+  for (std::size_t i = 0; i < panels_.size(); ++i)
+    for (int k = 0; k < corner_count(i); ++k)
+      if (neighbours_[i][k] < 0) return false;
+  return true;
+}
+
+void Surface::validate(bool require_closed) const {
+  constexpr double kAreaTol = 1e-10;
+  if (panels_.empty()) throw GeometryError("surface '" + name_ + "': has no panels");
+  for (std::size_t v = 0; v < nodes_.size(); ++v) {
+    if (!nodes_[v].allFinite()) throw GeometryError(where(name_, "node", v) + " is not finite");
+  }
+  for (std::size_t i = 0; i < panels_.size(); ++i) {
+    const int c = corner_count(i);
+    for (int a = 0; a < c; ++a)
+      for (int b = a + 1; b < c; ++b)
+        if (panels_[i][a] == panels_[i][b]) {
+          std::ostringstream s;
+          s << where(name_, "panel", i) << ": node " << panels_[i][a] << " repeated";
+          throw GeometryError(s.str());
+        }
+    const auto& g = geometry_[i];
+    if (!(g.area > kAreaTol * g.diameter * g.diameter) || !(g.diameter > 0)) {
+      std::ostringstream s;
+      s << where(name_, "panel", i) << " is degenerate (area " << g.area << " m^2, diameter "
+        << g.diameter << " m)";
+      throw GeometryError(s.str());
+    }
+    for (int k = 0; k < c; ++k) {
+      if (neighbours_[i][k] == -2) {
+        std::ostringstream s;
+        s << where(name_, "panel", i) << ": edge " << panels_[i][k] << "-" << panels_[i][(k + 1) % c]
+          << " is shared by more than two panels (non-manifold)";
+        throw GeometryError(s.str());
+      }
+      if (require_closed && neighbours_[i][k] < 0) {
+        std::ostringstream s;
+        s << where(name_, "panel", i) << ": edge " << panels_[i][k] << "-" << panels_[i][(k + 1) % c]
+          << " is open, but a closed mesh is required";
+        throw GeometryError(s.str());
+      }
+    }
+  }
+  auto has_edge = [&](int p, int a, int b, bool forward) {
+    const int c = corner_count(p);
+    for (int k = 0; k < c; ++k) {
+      const int x = panels_[p][k], y = panels_[p][(k + 1) % c];
+      if (forward ? (x == a && y == b) : (x == b && y == a)) return true;
+    }
+    return false;
+  };
+  if (kind_ == SurfaceKind::kLifting && trailing_edges_.empty())
+    throw GeometryError("surface '" + name_ + "': lifting surface has no trailing edge");
+  if (kind_ == SurfaceKind::kNonLifting && !trailing_edges_.empty())
+    throw GeometryError("surface '" + name_ + "': non-lifting surface has trailing-edge segments");
+  for (std::size_t t = 0; t < trailing_edges_.size(); ++t) {
+    const auto& te = trailing_edges_[t];
+    if (!has_edge(te.upper_panel, te.node_a, te.node_b, true)) {
+      std::ostringstream s;
+      s << where(name_, "trailing-edge segment", t) << ": upper panel " << te.upper_panel
+        << " does not contain edge " << te.node_a << "->" << te.node_b;
+      throw GeometryError(s.str());
+    }
+    if (!has_edge(te.lower_panel, te.node_a, te.node_b, false)) {
+      std::ostringstream s;
+      s << where(name_, "trailing-edge segment", t) << ": lower panel " << te.lower_panel
+        << " does not contain edge " << te.node_b << "->" << te.node_a;
+      throw GeometryError(s.str());
+    }
+  }
+}
+
+}  // namespace vortexd::panel

@@ -1,0 +1,117 @@
+#include "vortexd/panel/wake.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace vortexd::panel {
+
+std::array<Vector3, 4> wake_panel_corners(const WakeState& wake, const WakeTopology& topo, int row,
+                                          int segment) {
+  const auto [a, b] = topo.segment_slots[segment];
+  return {wake.node(row, b), wake.node(row, a), wake.node(row + 1, a), wake.node(row + 1, b)};
+}
+
+double kutta_row_length(const WakeState& wake) {
+  if (wake.rows() < 1) return 0.0;
+  double sum = 0.0;
+  for (int k = 0; k < wake.slots; ++k) sum += (wake.node(1, k) - wake.node(0, k)).norm();
+  return sum / wake.slots;
+}
+
+void start_wake(WakeState& wake, const WakeTopology& topo, const std::vector<Vector3>& te) {
+  wake.slots = static_cast<int>(te.size());
+  wake.nodes = te;
+  wake.nodes.insert(wake.nodes.end(), te.begin(), te.end());
+  wake.strength.assign(topo.segment_slots.size(), 0.0);
+  wake.steady = false;
+}
+
+void make_steady_wake(WakeState& wake, const WakeTopology& topo, const std::vector<Vector3>& te,
+                      const std::vector<Vector3>& direction, double length) {
+  std::vector<double> strength = wake.strength;
+  strength.resize(topo.segment_slots.size(), 0.0);
+  wake.slots = static_cast<int>(te.size());
+  wake.nodes = te;
+  for (std::size_t k = 0; k < te.size(); ++k) wake.nodes.push_back(te[k] + length * direction[k]);
+  wake.strength = std::move(strength);
+  wake.steady = true;
+}
+
+void unfreeze_steady_wake(WakeState& wake, const WakeTopology& topo, double row_length,
+                          int max_rows) {
+  if (!wake.steady) return;
+  wake.steady = false;
+  if (wake.rows() != 1) return;
+  const double length = kutta_row_length(wake);
+  const int rows = std::clamp(static_cast<int>(length / row_length), 1, max_rows);
+  if (rows == 1) return;
+  const int S = wake.slots;
+  std::vector<Vector3> first(wake.nodes.begin(), wake.nodes.begin() + S);
+  std::vector<Vector3> dir(S);
+  for (int k = 0; k < S; ++k) dir[k] = (wake.node(1, k) - wake.node(0, k)) / length;
+  std::vector<Vector3> nodes;
+  nodes.reserve(static_cast<std::size_t>(rows + 1) * S);
+  for (int r = 0; r <= rows; ++r) {
+    // Rows of row_length, the last one reaching the original far edge.
+    const double d = r < rows ? r * row_length : length;
+    for (int k = 0; k < S; ++k)
+      nodes.push_back(r < rows ? Vector3(first[k] + d * dir[k]) : wake.node(1, k));
+  }
+  const std::vector<double> kutta(wake.strength.begin(),
+                                  wake.strength.begin() + topo.segment_slots.size());
+  wake.nodes = std::move(nodes);
+  wake.strength.clear();
+  for (int r = 0; r < rows; ++r) wake.strength.insert(wake.strength.end(), kutta.begin(), kutta.end());
+}
+
+int cut_kutta_row(WakeState& wake, const WakeTopology& topo, double row_length) {
+  const double length = kutta_row_length(wake);
+  if (length < 2.0 * row_length) return 0;
+  const int m = static_cast<int>(length / row_length);
+  const int S = wake.slots;
+  const std::size_t nseg = topo.segment_slots.size();
+  std::vector<Vector3> inserted;
+  inserted.reserve(static_cast<std::size_t>(m - 1) * S);
+  for (int j = 1; j < m; ++j) {
+    const double f = static_cast<double>(j) / m;
+    for (int k = 0; k < S; ++k)
+      inserted.push_back(wake.node(0, k) + f * (wake.node(1, k) - wake.node(0, k)));
+  }
+  wake.nodes.insert(wake.nodes.begin() + S, inserted.begin(), inserted.end());
+  const std::vector<double> kutta(wake.strength.begin(), wake.strength.begin() + nseg);
+  for (int j = 1; j < m; ++j) wake.strength.insert(wake.strength.begin() + nseg, kutta.begin(), kutta.end());
+  return m - 1;
+}
+
+void merge_far_wake(WakeState& wake, const WakeTopology& topo, int max_rows, WakeChange* change) {
+  const int S = wake.slots;
+  const int nseg = static_cast<int>(topo.segment_slots.size());
+  while (wake.rows() > std::max(max_rows, 2)) {
+    const int R = wake.rows();
+    // Panel rows merge; node row R-1 goes.
+    for (int s = 0; s < nseg; ++s) {
+      const auto c1 = wake_panel_corners(wake, topo, R - 2, s);
+      const auto c2 = wake_panel_corners(wake, topo, R - 1, s);
+      const PanelData p1 = make_panel(c1, 4), p2 = make_panel(c2, 4);
+      const double m1 = wake.strength[static_cast<std::size_t>(R - 2) * nseg + s];
+      const double m2 = wake.strength[static_cast<std::size_t>(R - 1) * nseg + s];
+      const PanelData merged = make_panel({c1[0], c1[1], c2[2], c2[3]}, 4);
+      const double area = p1.area + p2.area;
+      const double m = area > 0 ? (m1 * p1.area + m2 * p2.area) / area : 0.5 * (m1 + m2);
+      wake.strength[static_cast<std::size_t>(R - 2) * nseg + s] = m;
+      if (change) {
+        change->removed.push_back(p1);
+        change->removed_strength.push_back(m1);
+        change->removed.push_back(p2);
+        change->removed_strength.push_back(m2);
+        change->added.push_back(merged);
+        change->added_strength.push_back(m);
+      }
+    }
+    wake.strength.resize(static_cast<std::size_t>(R - 1) * nseg);
+    wake.nodes.erase(wake.nodes.begin() + static_cast<std::ptrdiff_t>(R - 1) * S,
+                     wake.nodes.begin() + static_cast<std::ptrdiff_t>(R) * S);
+  }
+}
+
+}  // namespace vortexd::panel

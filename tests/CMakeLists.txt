@@ -1,0 +1,5 @@
+include(GoogleTest)
+add_subdirectory(panel)
+if(VORTEXD_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

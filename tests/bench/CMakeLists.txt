@@ -1,0 +1,5 @@
+find_package(benchmark REQUIRED)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_panel.cpp)
+  add_executable(bench_panel bench_panel.cpp)
+  target_link_libraries(bench_panel PRIVATE vortexd::panel benchmark::benchmark OpenMP::OpenMP_CXX)
+endif()
