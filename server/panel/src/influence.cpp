@@ -30,98 +30,142 @@ PanelData make_panel(const std::array<Vector3, 4>& c, int corners) {
   }
   p.area = normal_area.norm();
   p.normal = p.area > 0 ? Vector3(normal_area / p.area) : Vector3::UnitZ();
-  double d = 0.0;
+  double d = 0.0, offset = 0.0;
   for (int a = 0; a < corners; ++a) {
     for (int b = a + 1; b < corners; ++b) d = std::max(d, (p.corner[a] - p.corner[b]).norm());
-    p.flat[a] = p.corner[a] - (p.corner[a] - p.centroid).dot(p.normal) * p.normal;
+    const double h = (p.corner[a] - p.centroid).dot(p.normal);
+    offset = std::max(offset, std::abs(h));
+    p.flat[a] = p.corner[a] - h * p.normal;
   }
-  if (corners == 3) p.flat[3] = p.flat[2];
   p.diameter = d;
+  p.planar = offset <= 1e-12 * d;
+  if (p.planar) p.flat = p.corner;
+  if (corners == 3) p.flat[3] = p.flat[2];
   for (int k = 0; k < corners; ++k) {
     const Vector3 e = p.flat[(k + 1) % corners] - p.flat[k];
     p.edge_length[k] = e.norm();
     p.edge_normal[k] = p.edge_length[k] > 0 ? Vector3(e.cross(p.normal) / p.edge_length[k])
                                             : Vector3::Zero();
   }
+  // Second moment: triangles (0,1,2) and (0,2,3) about the centroid; for a triangle with
+  // vertices v_i (relative), integral of v v^T dA = A/12 (sum v_i v_i^T + s s^T), s = sum v_i.
+  auto add_triangle = [&](const Vector3& v0, const Vector3& v1, const Vector3& v2) {
+    const double area = 0.5 * (v1 - v0).cross(v2 - v0).norm();
+    const Vector3 s = v0 + v1 + v2;
+    p.second_moment += area / 12.0 *
+        (v0 * v0.transpose() + v1 * v1.transpose() + v2 * v2.transpose() + s * s.transpose());
+  };
+  const Vector3 f0 = p.flat[0] - p.centroid, f1 = p.flat[1] - p.centroid,
+                f2 = p.flat[2] - p.centroid;
+  add_triangle(f0, f1, f2);
+  if (corners == 4) add_triangle(f0, f2, p.flat[3] - p.centroid);
+  p.second_moment_trace = p.second_moment.trace();
   return p;
-}
-
-double triangle_solid_angle(const Vector3& a, const Vector3& b, const Vector3& c,
-                            const Vector3& x) {
-  const Vector3 r1 = a - x, r2 = b - x, c3 = c - x;
-  const double l1 = r1.norm(), l2 = r2.norm(), l3 = c3.norm();
-  const double num = r1.dot(r2.cross(c3));
-  const double den = l1 * l2 * l3 + r1.dot(r2) * l3 + r1.dot(c3) * l2 + r2.dot(c3) * l1;
-  // Van Oosterom and Strackee: tan(Omega/2) = num/den, with Omega positive when x sees the
-  // triangle clockwise, i.e. from the side opposite its right-hand normal; hence the minus.
-  return 2.0 * std::atan2(-num, den);
 }
 
 namespace {
 
-// Solid angle of the flat (projected) polygon, used by the source kernel.
-double flat_solid_angle(const PanelData& p, const Vector3& x) {
-  double omega = triangle_solid_angle(p.flat[0], p.flat[1], p.flat[2], x);
-  if (p.corners == 4) omega += triangle_solid_angle(p.flat[0], p.flat[2], p.flat[3], x);
+// Solid angle of triangle (a, b, c) from relative vectors and their lengths (Van Oosterom and
+// Strackee: tan(Omega/2) = num/den). Omega is positive when x sees the triangle clockwise, i.e.
+// from the side its right-hand normal points to; hence the minus.
+inline double solid_angle(const Vector3& r1, double l1, const Vector3& r2, double l2,
+                          const Vector3& r3, double l3) {
+  const double num = r1.dot(r2.cross(r3));
+  const double den = l1 * l2 * l3 + r1.dot(r2) * l3 + r1.dot(r3) * l2 + r2.dot(r3) * l1;
+  return 2.0 * std::atan2(-num, den);
+}
+
+// Solid angle of a polygon (3 or 4 corners) from its corner vectors relative to x.
+inline double polygon_solid_angle(const std::array<Vector3, 4>& r, const std::array<double, 4>& l,
+                                  int corners) {
+  double omega = solid_angle(r[0], l[0], r[1], l[1], r[2], l[2]);
+  if (corners == 4) omega += solid_angle(r[0], l[0], r[2], l[2], r[3], l[3]);
   return omega;
 }
 
-double true_solid_angle(const PanelData& p, const Vector3& x) {
-  double omega = triangle_solid_angle(p.corner[0], p.corner[1], p.corner[2], x);
-  if (p.corners == 4) omega += triangle_solid_angle(p.corner[0], p.corner[2], p.corner[3], x);
-  return omega;
+inline bool is_far(const PanelData& p, double r2, double far_field_ratio) {
+  return far_field_ratio > 0 && r2 > far_field_ratio * far_field_ratio * p.diameter * p.diameter;
 }
 
-// Integral of 1/r over the flat polygon: sum_k s_k L_k - z Omega (Hess and Smith).
-double source_integral(const PanelData& p, const Vector3& x) {
-  double sum = 0.0;
-  std::array<double, 4> r;
-  for (int k = 0; k < p.corners; ++k) r[k] = (x - p.flat[k]).norm();
+// Far-field potentials with the quadrupole term (see the header).
+inline void far_potentials(const PanelData& p, const Vector3& R, double r2, double* source,
+                           double* doublet) {
+  const double r = std::sqrt(r2);
+  const double inv_r2 = 1.0 / r2, inv_r3 = inv_r2 / r, inv_r5 = inv_r3 * inv_r2;
+  const double RJR = R.dot(p.second_moment * R);
+  const double nR = p.normal.dot(R);
+  if (source)
+    *source = -kInv4Pi * (p.area / r + 0.5 * (3.0 * RJR - r2 * p.second_moment_trace) * inv_r5);
+  if (doublet)
+    *doublet = kInv4Pi * nR *
+               (p.area * inv_r3 + 0.5 * (15.0 * RJR * inv_r5 * inv_r2 - 3.0 * p.second_moment_trace * inv_r5));
+}
+
+// Exact near field. Integral of 1/r over the flat polygon: sum_k s_k L_k - z Omega_flat (Hess and
+// Smith); doublet: Omega of the true corners.
+inline void near_potentials(const PanelData& p, const Vector3& x, double* source, double* doublet) {
+  std::array<Vector3, 4> r;
+  std::array<double, 4> l;
   for (int k = 0; k < p.corners; ++k) {
-    const int k1 = (k + 1) % p.corners;
-    const double l = p.edge_length[k];
-    if (l <= 0) continue;
+    r[k] = p.corner[k] - x;
+    l[k] = r[k].norm();
+  }
+  const double omega_true = polygon_solid_angle(r, l, p.corners);
+  if (doublet) *doublet = kInv4Pi * omega_true;
+  if (!source) return;
+  double omega_flat = omega_true;
+  if (!p.planar) {
+    for (int k = 0; k < p.corners; ++k) {
+      r[k] = p.flat[k] - x;
+      l[k] = r[k].norm();
+    }
+    omega_flat = polygon_solid_angle(r, l, p.corners);
+  }
+  double sum = 0.0;
+  for (int k = 0; k < p.corners; ++k) {
+    const int k1 = k + 1 == p.corners ? 0 : k + 1;
+    const double len = p.edge_length[k];
+    if (len <= 0) continue;
     // Signed in-plane distance of x from edge k, positive on the panel's inner side.
-    const double s = -(x - p.flat[k]).dot(p.edge_normal[k]);
+    const double s = r[k].dot(p.edge_normal[k]);
     if (s == 0.0) continue;
-    const double den = r[k] + r[k1] - l;
-    if (den <= 1e-14 * l) continue;  // on the edge: s is zero there too
-    sum += s * std::log((r[k] + r[k1] + l) / den);
+    const double den = l[k] + l[k1] - len;
+    if (den <= 1e-14 * len) continue;  // on the edge line segment, where s vanishes too
+    sum += s * std::log((l[k] + l[k1] + len) / den);
   }
   const double z = (x - p.centroid).dot(p.normal);
-  return sum - z * flat_solid_angle(p, x);
+  *source = -kInv4Pi * (sum - z * omega_flat);
 }
 
 }  // namespace
 
+double triangle_solid_angle(const Vector3& a, const Vector3& b, const Vector3& c,
+                            const Vector3& x) {
+  const Vector3 r1 = a - x, r2 = b - x, r3 = c - x;
+  return solid_angle(r1, r1.norm(), r2, r2.norm(), r3, r3.norm());
+}
+
 double source_potential(const PanelData& p, const Vector3& x, double far_field_ratio) {
-  const Vector3 d = x - p.centroid;
-  const double r2 = d.squaredNorm();
-  if (far_field_ratio > 0 && r2 > far_field_ratio * far_field_ratio * p.diameter * p.diameter)
-    return -kInv4Pi * p.area / std::sqrt(r2);
-  return -kInv4Pi * source_integral(p, x);
+  double s;
+  source_doublet_potential(p, x, far_field_ratio, &s, nullptr);
+  return s;
 }
 
 double doublet_potential(const PanelData& p, const Vector3& x, double far_field_ratio) {
-  const Vector3 d = x - p.centroid;
-  const double r2 = d.squaredNorm();
-  if (far_field_ratio > 0 && r2 > far_field_ratio * far_field_ratio * p.diameter * p.diameter)
-    return kInv4Pi * p.area * p.normal.dot(d) / (r2 * std::sqrt(r2));
-  return kInv4Pi * true_solid_angle(p, x);
+  const Vector3 R = x - p.centroid;
+  const double r2 = R.squaredNorm();
+  double d;
+  if (is_far(p, r2, far_field_ratio)) far_potentials(p, R, r2, nullptr, &d);
+  else near_potentials(p, x, nullptr, &d);
+  return d;
 }
 
 void source_doublet_potential(const PanelData& p, const Vector3& x, double far_field_ratio,
                               double* source, double* doublet) {
-  const Vector3 d = x - p.centroid;
-  const double r2 = d.squaredNorm();
-  if (far_field_ratio > 0 && r2 > far_field_ratio * far_field_ratio * p.diameter * p.diameter) {
-    const double r = std::sqrt(r2);
-    *source = -kInv4Pi * p.area / r;
-    *doublet = kInv4Pi * p.area * p.normal.dot(d) / (r2 * r);
-    return;
-  }
-  *source = -kInv4Pi * source_integral(p, x);
-  *doublet = kInv4Pi * true_solid_angle(p, x);
+  const Vector3 R = x - p.centroid;
+  const double r2 = R.squaredNorm();
+  if (is_far(p, r2, far_field_ratio)) far_potentials(p, R, r2, source, doublet);
+  else near_potentials(p, x, source, doublet);
 }
 
 Vector3 vortex_segment_velocity(const Vector3& a, const Vector3& b, const Vector3& x,
@@ -140,24 +184,27 @@ Vector3 source_velocity(const PanelData& p, const Vector3& x, double far_field_r
                         double core) {
   const Vector3 d = x - p.centroid;
   const double r2 = d.squaredNorm();
-  if (far_field_ratio > 0 && r2 > far_field_ratio * far_field_ratio * p.diameter * p.diameter)
-    return kInv4Pi * p.area / (r2 * std::sqrt(r2)) * d;
+  if (is_far(p, r2, far_field_ratio)) return kInv4Pi * p.area / (r2 * std::sqrt(r2)) * d;
   // v = 1/(4 pi) [ sum_k nu_k L_k + Omega n ], nu_k the outward in-plane edge normal.
-  std::array<double, 4> r;
-  for (int k = 0; k < p.corners; ++k) r[k] = (x - p.flat[k]).norm();
+  std::array<Vector3, 4> r;
+  std::array<double, 4> l;
+  for (int k = 0; k < p.corners; ++k) {
+    r[k] = p.flat[k] - x;
+    l[k] = r[k].norm();
+  }
   Vector3 v = Vector3::Zero();
   for (int k = 0; k < p.corners; ++k) {
-    const int k1 = (k + 1) % p.corners;
-    const double l = p.edge_length[k];
-    if (l <= 0) continue;
-    const double s = r[k] + r[k1];
+    const int k1 = k + 1 == p.corners ? 0 : k + 1;
+    const double len = p.edge_length[k];
+    if (len <= 0) continue;
+    const double s = l[k] + l[k1];
     // Regularised edge logarithm: the distance from the edge line enters as h^2 + core^2.
-    double den = s - l;
-    if (core > 0) den += core * core / (s + l);
-    if (den <= 1e-14 * l) continue;
-    v += std::log((s + l) / den) * p.edge_normal[k];
+    double den = s - len;
+    if (core > 0) den += core * core / (s + len);
+    if (den <= 1e-14 * len) continue;
+    v += std::log((s + len) / den) * p.edge_normal[k];
   }
-  v += flat_solid_angle(p, x) * p.normal;
+  v += polygon_solid_angle(r, l, p.corners) * p.normal;
   return kInv4Pi * v;
 }
 
@@ -165,7 +212,7 @@ Vector3 doublet_velocity(const PanelData& p, const Vector3& x, double far_field_
                          double core) {
   const Vector3 d = x - p.centroid;
   const double r2 = d.squaredNorm();
-  if (far_field_ratio > 0 && r2 > far_field_ratio * far_field_ratio * p.diameter * p.diameter) {
+  if (is_far(p, r2, far_field_ratio)) {
     const double r = std::sqrt(r2);
     const double inv3 = 1.0 / (r2 * r);
     return kInv4Pi * p.area * (p.normal * inv3 - 3.0 * p.normal.dot(d) * inv3 / r2 * d);

@@ -51,6 +51,28 @@ void fill(Coefficients* c, const Eigen::Matrix3d& axes, const Vector3& f, const 
 
 }  // namespace
 
+namespace {
+
+// 2-D velocity at p of a straight vortex sheet from q0 to q1 of constant strength g (trailing
+// vorticity per unit length, directed downstream along d), in the Trefftz plane.
+// Local frame e1 = (q1 - q0)/len, e2 = d x e1; the integral of d x (p - q)/|p - q|^2 over the
+// panel is 1/2 ln(r0^2/r1^2) e2 - theta e1, theta the angle the panel subtends at p.
+Vector3 sheet_velocity(const Vector3& q0, const Vector3& q1, double g, const Vector3& d,
+                       const Vector3& p) {
+  const Vector3 t = q1 - q0;
+  const double len = t.norm();
+  if (!(len > 0) || g == 0.0) return Vector3::Zero();
+  const Vector3 e1 = t / len, e2 = d.cross(e1);
+  const Vector3 r = p - q0;
+  const double x = r.dot(e1), z = r.dot(e2);
+  const double r0 = x * x + z * z, r1 = (x - len) * (x - len) + z * z;
+  if (r0 < 1e-300 || r1 < 1e-300) return Vector3::Zero();
+  const double theta = std::atan2(z * len, x * (x - len) + z * z);
+  return g / (2.0 * std::numbers::pi) * (0.5 * std::log(r0 / r1) * e2 - theta * e1);
+}
+
+}  // namespace
+
 TrefftzResult trefftz(const std::vector<Vector3>& nodes,
                       const std::vector<std::array<int, 2>>& strips, const std::vector<double>& gamma,
                       const Vector3& v, const Vector3& lift_dir, double density) {
@@ -58,30 +80,84 @@ TrefftzResult trefftz(const std::vector<Vector3>& nodes,
   const double speed = v.norm();
   if (!(speed > 0) || strips.empty()) return out;
   const Vector3 d = v / speed;
-  // Project onto the Trefftz plane (through the origin, normal d).
-  std::vector<Vector3> y(nodes.size());
-  for (std::size_t k = 0; k < nodes.size(); ++k) y[k] = nodes[k] - nodes[k].dot(d) * d;
-  // Trailing filaments (directed downstream) at the strip ends.
-  std::vector<double> filament(nodes.size(), 0.0);
-  for (std::size_t s = 0; s < strips.size(); ++s) {
-    filament[strips[s][1]] += gamma[s];
-    filament[strips[s][0]] -= gamma[s];
-  }
-  for (std::size_t s = 0; s < strips.size(); ++s) {
-    const Vector3 a = y[strips[s][0]], b = y[strips[s][1]];
-    const Vector3 mid = 0.5 * (a + b);
-    Vector3 w = Vector3::Zero();
-    for (std::size_t k = 0; k < y.size(); ++k) {
-      if (filament[k] == 0.0) continue;
-      const Vector3 r = mid - y[k];
-      const double r2 = r.squaredNorm();
-      if (r2 < 1e-300) continue;
-      w += filament[k] / (2.0 * std::numbers::pi * r2) * d.cross(r);
+  auto project = [&](const Vector3& x) -> Vector3 { return x - x.dot(d) * d; };
+
+  // Lift: Kutta-Joukowski on the bound vortices of the strips (exact for strip-wise Gamma).
+  for (std::size_t s = 0; s < strips.size(); ++s)
+    out.lift += density * gamma[s] * v.cross(nodes[strips[s][1]] - nodes[strips[s][0]]).dot(lift_dir);
+
+  // Induced drag: Gamma(s) interpolated linearly between strip midpoints (zero at free ends),
+  // so the trailing sheet has finite energy; D = rho/2 integral Gamma (w . (t x d)) ds, the
+  // integral by Gauss-Legendre on every piece of the polyline. Chains follow a -> b links.
+  std::vector<int> next(strips.size(), -1), prev(strips.size(), -1);
+  for (std::size_t s = 0; s < strips.size(); ++s)
+    for (std::size_t r = 0; r < strips.size(); ++r)
+      if (r != s && strips[s][1] == strips[r][0] && next[s] < 0 && prev[r] < 0) {
+        next[s] = static_cast<int>(r);
+        prev[r] = static_cast<int>(s);
+      }
+  struct Piece {
+    Vector3 q0, q1;
+    double g0, g1;  // Gamma at the ends
+  };
+  std::vector<Piece> pieces;
+  std::vector<bool> used(strips.size(), false);
+  auto walk = [&](int start, bool loop) {
+    std::vector<Vector3> q;
+    std::vector<double> g;
+    if (!loop) {
+      q.push_back(project(nodes[strips[start][0]]));
+      g.push_back(0.0);
     }
-    const Vector3 bound = b - a;
-    out.induced_drag += density * gamma[s] * (0.5 * w).cross(bound).dot(d);
-    out.lift += density * gamma[s] * v.cross(bound).dot(lift_dir);
+    int s = start;
+    do {
+      used[s] = true;
+      q.push_back(project(0.5 * (nodes[strips[s][0]] + nodes[strips[s][1]])));
+      g.push_back(gamma[s]);
+      if (next[s] < 0) {
+        q.push_back(project(nodes[strips[s][1]]));
+        g.push_back(0.0);
+      }
+      s = next[s];
+    } while (s >= 0 && s != start);
+    if (loop) {
+      q.push_back(q.front());
+      g.push_back(g.front());
+    }
+    for (std::size_t k = 0; k + 1 < q.size(); ++k) pieces.push_back({q[k], q[k + 1], g[k], g[k + 1]});
+  };
+  for (std::size_t s = 0; s < strips.size(); ++s)
+    if (prev[s] < 0 && !used[s]) walk(static_cast<int>(s), false);
+  for (std::size_t s = 0; s < strips.size(); ++s)
+    if (!used[s]) walk(static_cast<int>(s), true);
+
+  // Trailing vorticity per length of each piece: -dGamma/ds.
+  std::vector<double> vorticity(pieces.size());
+  for (std::size_t k = 0; k < pieces.size(); ++k) {
+    const double len = (pieces[k].q1 - pieces[k].q0).norm();
+    vorticity[k] = len > 0 ? -(pieces[k].g1 - pieces[k].g0) / len : 0.0;
   }
+  static constexpr double xg[6] = {-0.9324695142031521, -0.6612093864662645, -0.2386191860831969,
+                                   0.2386191860831969,  0.6612093864662645,  0.9324695142031521};
+  static constexpr double wg[6] = {0.1713244923791704, 0.3607615730481386, 0.4679139345726910,
+                                   0.4679139345726910, 0.3607615730481386, 0.1713244923791704};
+  double drag = 0.0;
+  for (const Piece& p : pieces) {
+    const Vector3 t = p.q1 - p.q0;
+    const double len = t.norm();
+    if (!(len > 0)) continue;
+    const Vector3 normal = t.cross(d) / len;  // t x d, unit
+    for (int k = 0; k < 6; ++k) {
+      const double f = 0.5 * (xg[k] + 1.0);
+      const Vector3 x = p.q0 + f * t;
+      Vector3 w = Vector3::Zero();
+      for (std::size_t j = 0; j < pieces.size(); ++j)
+        w += sheet_velocity(pieces[j].q0, pieces[j].q1, vorticity[j], d, x);
+      const double g = p.g0 + f * (p.g1 - p.g0);
+      drag += 0.5 * wg[k] * len * g * w.dot(normal);
+    }
+  }
+  out.induced_drag = 0.5 * density * drag;
   return out;
 }
 

@@ -14,9 +14,12 @@
 // - Exact near field: the doublet is the solid angle of the true corners, split into two
 //   triangles (Van Oosterom and Strackee 1983), so non-planar quadrilaterals stay watertight;
 //   the source uses the panel projected onto its mean plane (Hess and Smith 1967).
-// - Far field: beyond far_field_ratio * panel diameter from the centroid a panel is replaced by
-//   a point source / point doublet of the same total strength (Katz and Plotkin 10.4); the
-//   relative error of a single coefficient there is below about 1% at ratio 5, 0.1% at 15.
+// - Far field: beyond far_field_ratio * panel diameter from the centroid the potentials use the
+//   multipole expansion about the centroid up to the quadrupole (second area moments of the
+//   panel), so the error falls as (d/r)^4 for symmetric panels: below 1e-4 relative at ratio 5
+//   (a plain point source/doublet, Katz and Plotkin 10.4, errs by ~0.5% there and shifted the
+//   validation wing's CL by 0.9%). Velocities use the point source / point doublet, error
+//   about (d/r)^2.
 // - Vortex desingularisation: a vortex segment of length l at perpendicular distance h induces
 //   Biot-Savart velocity with h^2 replaced by h^2 + core^2 (a Rosenhead-Moore-type core), so
 //   velocities stay finite on and near filaments; core = 0 gives the singular law, with points
@@ -45,6 +48,10 @@ struct PanelData {
   std::array<Vector3, 4> flat;       ///< projected corners
   std::array<Vector3, 4> edge_normal;///< in-plane unit normal of edge k, pointing out of the panel
   std::array<double, 4> edge_length{};
+  /// Second area moment about the centroid, integral of (y - c)(y - c)^T dA (flat panel), m^4.
+  Eigen::Matrix3d second_moment = Eigen::Matrix3d::Zero();
+  double second_moment_trace = 0.0;
+  bool planar = false;  ///< corners within 1e-12 diameters of the mean plane: flat == corner
 };
 
 /// Builds PanelData from up to four corners (corners == 3 ignores c[3]).

@@ -9,11 +9,13 @@
 //   made normal to x_a (lift positive up), y_a = z_a x x_a. CL, CD, CY along z_a, x_a, y_a;
 //   Cl, Cm, Cn about x_a, y_a, z_a (Cm positive nose up for the validation wing).
 // - Body axes: coefficients along and about the body frame's x, y, z axes.
-// - Trefftz plane (far downstream, normal to the relative wind): the trailing-edge wake strip
-//   strengths as 2-D point vortices at the projected trailing-edge nodes; induced drag
-//   D_i = rho sum_s Gamma_s ((w_s/2) x (b_s - a_s)) . x_a and lift
-//   L = rho sum_s Gamma_s (V x (b_s - a_s)) . z_a, w_s the Trefftz-plane velocity at the
-//   midpoint of strip s. Gamma is the Kutta strength of the latest solve.
+// - Trefftz plane (far downstream, normal to the relative wind), from the Kutta strengths Gamma
+//   of the latest solve: lift L = rho sum_s Gamma_s (V x (b_s - a_s)) . z_a; induced drag
+//   D_i = rho/2 integral Gamma(s) w_n(s) ds over the projected trailing edge, with Gamma
+//   interpolated linearly between strip midpoints (zero at free tips) so that the trailing
+//   sheet has finite energy, w_n the normal wash of that sheet (constant-vorticity 2-D vortex
+//   panels, exact), the integral by 6-point Gauss-Legendre per piece. Point vortices with
+//   mid-strip collocation, the textbook shortcut, overestimate e by 2-3% at 40 strips.
 #pragma once
 
 #include <array>
