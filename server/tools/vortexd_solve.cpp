@@ -128,7 +128,7 @@ double parse_number(const std::string& text, const std::string& flag) {
   const double v = std::strtod(begin, &end);
   while (end && (*end == ' ' || *end == '\t')) ++end;
   if (text.empty() || end == begin || *end != '\0')
-    throw UsageError(flag + " = '" + text + "': '" + text + "' is not a number");
+    throw UsageError(flag + " = '" + text + "': not a number");
   if (!std::isfinite(v)) throw UsageError(flag + " = '" + text + "': must be finite");
   return v;
 }
@@ -311,14 +311,20 @@ void make_mesh(const Config& c, Setup& s) {
   gopt.trailing_edge_group = c.te_group;
   s.body.name = s.name;
   s.body.surfaces = vp::read_gmsh(c.mesh, gopt);
+  std::vector<std::string> defaulted;
   auto reference = [&](const std::optional<double>& v, const char* flag, const char* unit) {
     if (v) return *v;
-    warn(std::string(flag) + " not given for a mesh: using 1 " + unit);
+    defaulted.push_back(std::string(flag) + " 1 " + unit);
     return 1.0;
   };
   s.body.reference.area = reference(c.ref_area, "--ref-area", "m^2");
   s.body.reference.chord = reference(c.ref_chord, "--ref-chord", "m");
   s.body.reference.span = reference(c.ref_span, "--ref-span", "m");
+  if (!defaulted.empty()) {
+    std::string list;
+    for (const auto& d : defaulted) list += (list.empty() ? "" : ", ") + d;
+    warn("reference values not given for a mesh, using " + list);
+  }
   s.body.reference.moment_point =
       c.moment_point.empty() ? Vector3::Zero() : parse_point(c.moment_point, "--moment-point");
 }
@@ -527,7 +533,8 @@ int main(int argc, char** argv) {
   Config c;
   CLI::App app{
       "vortexd-solve: steady source-doublet panel solutions of a lofted wing (default) or a Gmsh "
-      "mesh over a sweep of angles of attack; coefficients as CSV on stdout."};
+      "mesh over a sweep of angles of attack; coefficients as CSV on stdout.",
+      kProgram};
   app.footer(kFooter);
   app.get_formatter()->column_width(34);
 

@@ -14,6 +14,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <utility>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -105,7 +106,7 @@ void BM_SteadyCold(benchmark::State& st) {
   st.counters["panels"] = model->panel_count();
   st.counters["solver_iterations"] =
       benchmark::Counter(solver_iterations, benchmark::Counter::kAvgIterations);
-  st.counters["threads"] = threads;
+  st.counters["solver_threads"] = threads;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -136,7 +137,7 @@ void BM_SteadyWarm(benchmark::State& st) {
   st.counters["solver_iterations"] = benchmark::Counter(solver_iterations, avg);
   st.counters["assembly_seconds"] = benchmark::Counter(assembly, avg);
   st.counters["solve_seconds"] = benchmark::Counter(solve, avg);
-  st.counters["threads"] = threads;
+  st.counters["solver_threads"] = threads;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -146,37 +147,55 @@ void BM_SteadyWarm(benchmark::State& st) {
 // Impulsive start, stepped with dt until the wake has `rows` rows. The result does not depend on
 // the thread count (solver.h), so it is prepared once per row count with all cores and shared by
 // the threads = 1 and threads = 2 cases and by every repetition.
-const vp::State& prepared_state(int rows) {
+struct Prepared {
+  vp::State state;
+  int steps = 0;  // steps taken from the impulsive start
+};
+
+const Prepared& prepared_state(int rows) {
   static std::mutex mutex;
-  static std::map<int, vp::State> prepared;
+  static std::map<int, Prepared> prepared;
   std::lock_guard<std::mutex> lock(mutex);
   auto it = prepared.find(rows);
   if (it != prepared.end()) return it->second;
   vp::Solver solver(wing_model(), unsteady_options(rows, 0));
   vp::State state = solver.initial_state();
   state.wind = wind_at(10.0);
-  for (int k = 0; state.wakes.empty() || state.wakes[0].rows() < rows; ++k) {
+  int k = 0;
+  for (; state.wakes.empty() || state.wakes[0].rows() < rows; ++k) {
     if (k > 10 * rows) throw std::runtime_error("wake did not reach " + std::to_string(rows) + " rows");
     const vp::SolveSummary s = solver.step(state, kDt);
     if (!s.converged) throw std::runtime_error("preparation step failed: " + s.message);
   }
-  return prepared.emplace(rows, std::move(state)).first->second;
+  return prepared.emplace(rows, Prepared{std::move(state), k}).first->second;
+}
+
+// One Solver per (rows, threads), kept across repetitions, its body cache warmed by one step on
+// a copy of the prepared state (outside the timing).
+const vp::Solver& warm_solver(int rows, int threads) {
+  static std::mutex mutex;
+  static std::map<std::pair<int, int>, vp::Solver> solvers;
+  std::lock_guard<std::mutex> lock(mutex);
+  const auto key = std::make_pair(rows, threads);
+  auto it = solvers.find(key);
+  if (it != solvers.end()) return it->second;
+  vp::Solver solver(wing_model(), unsteady_options(rows, threads));
+  vp::State warm = prepared_state(rows).state;
+  const vp::SolveSummary s = solver.step(warm, kDt);
+  if (!s.converged) throw std::runtime_error("warm-up step failed: " + s.message);
+  return solvers.emplace(key, std::move(solver)).first->second;
 }
 
 void BM_UnsteadyStep(benchmark::State& st) {
   const int rows = static_cast<int>(st.range(0));
   const int threads = static_cast<int>(st.range(1));
-  const vp::State& prepared = prepared_state(rows);
-  vp::Solver solver(wing_model(), unsteady_options(rows, threads));
-  {  // warm this solver's body cache, outside the timing
-    vp::State warm = prepared;
-    require_converged(st, solver.step(warm, kDt));
-  }
+  const Prepared& prepared = prepared_state(rows);
+  const vp::Solver& solver = warm_solver(rows, threads);
   double solver_iterations = 0, assembly = 0, solve = 0, wake = 0;
   int wake_rows = 0, wake_panels = 0;
   for (auto _ : st) {
     st.PauseTiming();
-    vp::State state = prepared;  // every iteration takes the same step
+    vp::State state = prepared.state;  // every iteration takes the same step
     st.ResumeTiming();
     const vp::SolveSummary s = solver.step(state, kDt);
     st.PauseTiming();
@@ -194,11 +213,12 @@ void BM_UnsteadyStep(benchmark::State& st) {
   st.counters["panels"] = solver.model().panel_count();
   st.counters["wake_rows"] = wake_rows;
   st.counters["wake_panels"] = wake_panels;
+  st.counters["setup_steps"] = prepared.steps;
   st.counters["solver_iterations"] = benchmark::Counter(solver_iterations, avg);
   st.counters["assembly_seconds"] = benchmark::Counter(assembly, avg);
   st.counters["solve_seconds"] = benchmark::Counter(solve, avg);
   st.counters["wake_seconds"] = benchmark::Counter(wake, avg);
-  st.counters["threads"] = threads;
+  st.counters["solver_threads"] = threads;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -280,7 +300,7 @@ BENCHMARK(BM_SteadyCold)
     ->Arg(2)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
-    ->Iterations(3);
+    ->Iterations(4);
 BENCHMARK(BM_SteadyWarm)
     ->ArgName("threads")
     ->Arg(1)
@@ -296,7 +316,7 @@ BENCHMARK(BM_UnsteadyStep)
     ->Args({150, 2})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
-    ->Iterations(2);
+    ->Iterations(3);
 BENCHMARK(BM_KernelSourceDoubletNear)->Unit(benchmark::kNanosecond)->MinTime(0.2);
 BENCHMARK(BM_KernelSourceDoubletFar)->Unit(benchmark::kNanosecond)->MinTime(0.2);
 BENCHMARK(BM_KernelDoubletVelocityNear)->Unit(benchmark::kNanosecond)->MinTime(0.2);

@@ -11,9 +11,15 @@ constexpr double kInv4Pi = 0.25 / std::numbers::pi;
 
 }  // namespace
 
-PanelData make_panel(const std::array<Vector3, 4>& c, int corners) {
+PanelData make_panel(const std::array<Vector3, 4>& given, int corners) {
   PanelData p;
   p.corners = corners;
+  // A non-planar quadrilateral is split into two triangles along its shorter diagonal, which is
+  // a property of the shape, not of the corner numbering: a mirrored panel (corners listed the
+  // other way round) is then split the same way, and mirror symmetry holds to rounding.
+  std::array<Vector3, 4> c = given;
+  if (corners == 4 && (c[3] - c[1]).squaredNorm() < (c[2] - c[0]).squaredNorm())
+    c = {given[1], given[2], given[3], given[0]};
   p.corner = c;
   Vector3 normal_area;
   if (corners == 3) {

@@ -1,5 +1,7 @@
 #include "vortexd/panel/loads.h"
 
+#include "vortexd/panel/influence.h"
+
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -24,20 +26,17 @@ std::vector<Vector3> world_nodes(const Body& body, const BodyState& bs, int s) {
   return out;
 }
 
-// Centroid, vector area of panel i from world nodes (same construction as the solver).
+// Centroid and vector area of panel i from world nodes, as the solver builds them.
 void panel_area(const Surface& surface, const std::vector<Vector3>& nodes, std::size_t i,
                 Vector3* centroid, Vector3* normal_area) {
   const auto& p = surface.panels()[i];
-  if (p[3] < 0) {
-    *normal_area = 0.5 * (nodes[p[1]] - nodes[p[0]]).cross(nodes[p[2]] - nodes[p[0]]);
-    *centroid = (nodes[p[0]] + nodes[p[1]] + nodes[p[2]]) / 3.0;
-    return;
-  }
-  const Vector3 &p0 = nodes[p[0]], &p1 = nodes[p[1]], &p2 = nodes[p[2]], &p3 = nodes[p[3]];
-  *normal_area = 0.5 * (p2 - p0).cross(p3 - p1);
-  const double a1 = 0.5 * (p1 - p0).cross(p2 - p0).norm();
-  const double a2 = 0.5 * (p2 - p0).cross(p3 - p0).norm();
-  *centroid = (a1 * (p0 + p1 + p2) / 3.0 + a2 * (p0 + p2 + p3) / 3.0) / (a1 + a2);
+  const int c = p[3] < 0 ? 3 : 4;
+  std::array<Vector3, 4> corners;
+  for (int k = 0; k < c; ++k) corners[k] = nodes[p[k]];
+  if (c == 3) corners[3] = corners[2];
+  const PanelData d = make_panel(corners, c);
+  *centroid = d.centroid;
+  *normal_area = d.area * d.normal;
 }
 
 void fill(Coefficients* c, const Eigen::Matrix3d& axes, const Vector3& f, const Vector3& m,

@@ -1,5 +1,7 @@
 #include "vortexd/panel/surface.h"
 
+#include "vortexd/panel/influence.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -61,39 +63,24 @@ void Surface::set_nodes(std::vector<Vector3> nodes) {
 }
 
 void Surface::compute_geometry() {
+  // The same construction as the solver's panels (influence.h: make_panel), so that centroids
+  // and areas agree everywhere.
   geometry_.resize(panels_.size());
   for (std::size_t i = 0; i < panels_.size(); ++i) {
     const int c = corner_count(i);
+    std::array<Vector3, 4> corners;
+    for (int k = 0; k < c; ++k) corners[k] = nodes_[panels_[i][k]];
+    if (c == 3) corners[3] = corners[2];
+    const PanelData p = make_panel(corners, c);
     PanelGeometry& g = geometry_[i];
-    const Vector3& p0 = nodes_[panels_[i][0]];
-    const Vector3& p1 = nodes_[panels_[i][1]];
-    const Vector3& p2 = nodes_[panels_[i][2]];
-    Vector3 normal_area;
-    if (c == 3) {
-      normal_area = 0.5 * (p1 - p0).cross(p2 - p0);
-      g.centroid = (p0 + p1 + p2) / 3.0;
-    } else {
-      const Vector3& p3 = nodes_[panels_[i][3]];
-      // Diagonal cross product: exact vector area of a (possibly non-planar) quadrilateral.
-      normal_area = 0.5 * (p2 - p0).cross(p3 - p1);
-      // Area-weighted centroid of the two triangles (0,1,2) and (0,2,3).
-      const double a1 = 0.5 * (p1 - p0).cross(p2 - p0).norm();
-      const double a2 = 0.5 * (p2 - p0).cross(p3 - p0).norm();
-      const Vector3 c1 = (p0 + p1 + p2) / 3.0, c2 = (p0 + p2 + p3) / 3.0;
-      g.centroid = (a1 + a2) > 0 ? Vector3((a1 * c1 + a2 * c2) / (a1 + a2))
-                                 : Vector3((p0 + p1 + p2 + p3) / 4.0);
-    }
-    g.area = normal_area.norm();
-    g.normal = g.area > 0 ? Vector3(normal_area / g.area) : Vector3::Zero();
-    Vector3 e = p1 - p0;
+    g.centroid = p.centroid;
+    g.normal = p.area > 0 ? p.normal : Vector3::Zero();
+    g.area = p.area;
+    g.diameter = p.diameter;
+    Vector3 e = corners[1] - corners[0];
     e -= e.dot(g.normal) * g.normal;
     g.l = e.norm() > 0 ? Vector3(e.normalized()) : Vector3::UnitX();
     g.m = g.normal.cross(g.l);
-    double d = 0.0;
-    for (int a = 0; a < c; ++a)
-      for (int b = a + 1; b < c; ++b)
-        d = std::max(d, (nodes_[panels_[i][a]] - nodes_[panels_[i][b]]).norm());
-    g.diameter = d;
   }
 }
 
