@@ -13,11 +13,13 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(VORTEXD_BUILD_TESTS "Build the test suite" ON)
 option(VORTEXD_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
-option(VORTEXD_NATIVE "Optimise for the build machine (-march=native)" OFF)
+# x86-64-v3 (AVX2 + FMA, every x86 server since 2015) makes Eigen's dense kernels 3-4x faster
+# than the baseline; set to "" for the compiler's default target, or "native".
+set(VORTEXD_MARCH "x86-64-v3" CACHE STRING "Value of -march (empty: compiler default)")
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
-if(VORTEXD_NATIVE)
-  add_compile_options(-march=native)
+if(VORTEXD_MARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_compile_options(-march=${VORTEXD_MARCH})
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

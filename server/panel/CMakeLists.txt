@@ -10,6 +10,7 @@ set(VORTEXD_PANEL_SOURCES
   src/gmsh.cpp
   src/vtk.cpp
   src/wake.cpp
+  src/velocity_field.cpp
   src/solver.cpp
   src/loads.cpp
 )

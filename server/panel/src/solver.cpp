@@ -13,6 +13,7 @@
 
 #include "vortexd/panel/influence.h"
 #include "vortexd/panel/wake.h"
+#include "velocity_field.h"
 
 namespace vortexd::panel {
 
@@ -74,6 +75,38 @@ struct BodyCache {
   Eigen::MatrixXd D, S;                     // self blocks, row = collocation
   Eigen::MatrixXd Vdl, Vdm, Vsl, Vsm;       // tangential velocity influence (Marcov)
   std::vector<Gradient> gradient;
+  // LU of D (the body's doublet block without wake): the block-Jacobi preconditioner. Built on
+  // first use; a pure function of D, so results do not depend on when it was built.
+  std::shared_ptr<const Eigen::PartialPivLU<Eigen::MatrixXd>> lu;
+};
+
+// Block-Jacobi preconditioner for Eigen's BiCGSTAB: each body's cached LU. With one body the
+// system differs from its block only by the Kutta columns (low rank), so BiCGSTAB converges in a
+// handful of iterations instead of ~50 with the diagonal preconditioner.
+class BlockLUPreconditioner {
+ public:
+  struct Block {
+    int begin = 0, size = 0;
+    const Eigen::PartialPivLU<Eigen::MatrixXd>* lu = nullptr;
+  };
+  BlockLUPreconditioner() = default;
+  template <class M>
+  BlockLUPreconditioner& analyzePattern(const M&) { return *this; }
+  template <class M>
+  BlockLUPreconditioner& factorize(const M&) { return *this; }
+  template <class M>
+  BlockLUPreconditioner& compute(const M&) { return *this; }
+  void set_blocks(std::vector<Block> blocks) { blocks_ = std::move(blocks); }
+  template <class Rhs>
+  Eigen::VectorXd solve(const Eigen::MatrixBase<Rhs>& b) const {
+    Eigen::VectorXd x(b.size());
+    for (const Block& blk : blocks_) x.segment(blk.begin, blk.size) = blk.lu->solve(b.segment(blk.begin, blk.size));
+    return x;
+  }
+  Eigen::ComputationInfo info() const { return Eigen::Success; }
+
+ private:
+  std::vector<Block> blocks_;
 };
 
 const std::vector<Vector3>& surface_nodes(const Body& body, const BodyState& bs, int s) {
@@ -99,6 +132,7 @@ int thread_count(const Options& o) {
 
 struct Solver::Impl {
   std::vector<BodyCache> cache;
+  Eigen::MatrixXd work;  // the system matrix, kept between solves (no reallocation)
 };
 
 Solver::Solver(std::shared_ptr<const Model> model, Options options)
@@ -164,6 +198,7 @@ struct Context {
   const Options& options;
   std::vector<BodyCache>& cache;
   int threads;
+  Eigen::MatrixXd* work;
 };
 
 Vector3 body_point_velocity(const BodyState& bs, const Vector3& x) {
@@ -351,6 +386,7 @@ void update_caches(const Context& ctx, const State& state) {
       begin = end;
     }
     c.gradient = gradient_weights(ctx.model, static_cast<int>(b), panels, l, m);
+    c.lu.reset();
     c.nodes = std::move(nodes);
     c.valid = true;
   }
@@ -411,22 +447,18 @@ WakePanels collect_wake(const Context& ctx, const State& state) {
   return out;
 }
 
-// Velocity of the flow at x: wind + bodies + wake. Body panels use the core of the nearest
-// evaluation purpose (wake nodes: the wake core, so that nodes at a trailing edge stay finite).
-Vector3 induced_velocity(const World& world, const State& state, const WakePanels& wake,
-                         const Vector3& x, double ffr, double body_core) {
-  Vector3 v = state.wind;
-  if (state.solved) {
-    for (std::size_t j = 0; j < world.panels.size(); ++j) {
-      const double sj = state.source[j], mj = state.doublet[j];
-      if (sj != 0.0) v += sj * source_velocity(world.panels[j], x, ffr, body_core);
-      if (mj != 0.0) v += mj * doublet_velocity(world.panels[j], x, ffr, body_core);
-    }
-  }
+// The induced velocity field of bodies and wake (velocity_field.h). Body panels use body_core
+// (the wake core when evaluated at wake nodes, so that nodes at a trailing edge stay finite).
+detail::VelocityField induced_field(const World& world, const State& state, const WakePanels& wake,
+                                    double ffr, double body_core) {
+  std::vector<detail::FieldElement> elements;
+  elements.reserve(world.panels.size() + wake.panels.size());
+  if (state.solved)
+    for (std::size_t j = 0; j < world.panels.size(); ++j)
+      elements.push_back({&world.panels[j], state.source[j], state.doublet[j], body_core});
   for (std::size_t j = 0; j < wake.panels.size(); ++j)
-    if (wake.strength[j] != 0.0)
-      v += wake.strength[j] * doublet_velocity(wake.panels[j], x, ffr, wake.core[j]);
-  return v;
+    elements.push_back({&wake.panels[j], 0.0, wake.strength[j], wake.core[j]});
+  return detail::VelocityField(std::move(elements), ffr);
 }
 
 double default_core(const Context& ctx) {
@@ -463,13 +495,14 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
 
   // Matrix: cached self blocks, cross-body blocks, Kutta columns. Right-hand side: sources and
   // frozen wake rows. Marcov: wake velocity at collocation points.
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
-  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(n, n);
+  Eigen::MatrixXd& A = *ctx.work;
+  A.resize(n, n);
   const int nb = static_cast<int>(ctx.model.bodies().size());
+  Eigen::VectorXd source_rhs(n);  // -S sigma
   for (int b = 0; b < nb; ++b) {
     const int b0 = ctx.model.body_begin(b), nbp = ctx.model.body_end(b) - b0;
     A.block(b0, b0, nbp, nbp) = ctx.cache[b].D;
-    S.block(b0, b0, nbp, nbp) = ctx.cache[b].S;
+    source_rhs.segment(b0, nbp).noalias() = -ctx.cache[b].S * sigma.segment(b0, nbp);
   }
   Eigen::MatrixXd kutta_col(n, std::max(nk, 1));
   std::vector<Vector3> kutta_vel(marcov ? static_cast<std::size_t>(n) * nk : 0);
@@ -479,14 +512,14 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
   for (int i = 0; i < n; ++i) {
     const Vector3& x = world.panels[i].centroid;
     const int bi = world.body_of[i];
+    double r_i = 0.0;
     for (int j = 0; j < n; ++j) {
       if (world.body_of[j] == bi) continue;
       double s, d;
       source_doublet_potential(world.panels[j], x, ffr, &s, &d);
       A(i, j) = d;
-      S(i, j) = s;
+      r_i -= s * sigma[j];
     }
-    double r_i = 0.0;
     Vector3 w = Vector3::Zero();
     for (std::size_t k = 0; k < wake.panels.size(); ++k) {
       const PanelData& p = wake.panels[k];
@@ -508,7 +541,7 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
     A.col(wake.kutta_list[k].upper) += kutta_col.col(k);
     A.col(wake.kutta_list[k].lower) -= kutta_col.col(k);
   }
-  const Eigen::VectorXd rhs = wake_rhs - S * sigma;
+  const Eigen::VectorXd rhs = wake_rhs + source_rhs;
   summary.assembly_seconds = seconds_since(t0);
 
   // Linear solve.
@@ -537,23 +570,39 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
     summary.iterations = 0;
     summary.converged = mu.allFinite();
   } else {
-    Eigen::BiCGSTAB<Eigen::MatrixXd> solver;
-    solver.setTolerance(ctx.options.solver.tolerance);
-    solver.setMaxIterations(ctx.options.solver.max_iterations);
-    solver.compute(A);
-    if (state.solved && state.doublet.size() == n)
-      mu = solver.solveWithGuess(rhs, state.doublet);
-    else
-      mu = solver.solve(rhs);
-    summary.iterations = static_cast<int>(solver.iterations());
-    summary.converged = solver.info() == Eigen::Success && mu.allFinite();
-    if (!summary.converged) {
-      summary.message = "BiCGSTAB did not converge in " + num(solver.iterations()) +
-                        " iterations (estimated error " + num(solver.error()) + ")";
-    }
-    if (remesh_rhs.size() && remesh_rhs.norm() > 0) {
-      correction = solver.solve(remesh_rhs);
-      if (solver.info() != Eigen::Success) correction.setZero(n);
+    auto run = [&](auto& solver) {
+      solver.setTolerance(ctx.options.solver.tolerance);
+      solver.setMaxIterations(ctx.options.solver.max_iterations);
+      solver.compute(A);
+      if (state.solved && state.doublet.size() == n)
+        mu = solver.solveWithGuess(rhs, state.doublet);
+      else
+        mu = solver.solve(rhs);
+      summary.iterations = static_cast<int>(solver.iterations());
+      summary.converged = solver.info() == Eigen::Success && mu.allFinite();
+      if (!summary.converged) {
+        summary.message = "BiCGSTAB did not converge in " + num(solver.iterations()) +
+                          " iterations (estimated error " + num(solver.error()) + ")";
+      }
+      if (remesh_rhs.size() && remesh_rhs.norm() > 0) {
+        correction = solver.solve(remesh_rhs);
+        if (solver.info() != Eigen::Success) correction.setZero(n);
+      }
+    };
+    if (ctx.options.solver.preconditioner == Preconditioner::kBlockLU) {
+      std::vector<BlockLUPreconditioner::Block> blocks;
+      for (int b = 0; b < nb; ++b) {
+        BodyCache& c = ctx.cache[b];
+        if (!c.lu) c.lu = std::make_shared<const Eigen::PartialPivLU<Eigen::MatrixXd>>(c.D);
+        blocks.push_back({ctx.model.body_begin(b), ctx.model.body_end(b) - ctx.model.body_begin(b),
+                          c.lu.get()});
+      }
+      Eigen::BiCGSTAB<Eigen::MatrixXd, BlockLUPreconditioner> solver;
+      solver.preconditioner().set_blocks(std::move(blocks));
+      run(solver);
+    } else {
+      Eigen::BiCGSTAB<Eigen::MatrixXd> solver;
+      run(solver);
     }
   }
   summary.residual = bnorm > 0 ? (A * mu - rhs).norm() / bnorm : (A * mu).norm();
@@ -642,7 +691,7 @@ void throw_if_failed(const SolveSummary& s) {
 
 SolveSummary Solver::solve_steady(State& state) const {
   check(state);
-  const Context ctx{*model_, options_, impl_->cache, thread_count(options_)};
+  const Context ctx{*model_, options_, impl_->cache, thread_count(options_), &impl_->work};
   State next = state;
   next.wakes.resize(model_->wakes().size());
   for (std::size_t w = 0; w < model_->wakes().size(); ++w) {
@@ -668,7 +717,7 @@ SolveSummary Solver::solve_steady(State& state) const {
 SolveSummary Solver::step(State& state, double dt) const {
   if (!(dt > 0) || !std::isfinite(dt)) bad("dt = " + num(dt) + ": must be > 0 and finite");
   check(state);
-  const Context ctx{*model_, options_, impl_->cache, thread_count(options_)};
+  const Context ctx{*model_, options_, impl_->cache, thread_count(options_), &impl_->work};
   const auto t0 = Clock::now();
   State next = state;
   next.wakes.resize(model_->wakes().size());
@@ -693,10 +742,9 @@ SolveSummary Solver::step(State& state, double dt) const {
       const World world = build_world(ctx, next);
       const WakePanels wake = collect_wake(ctx, next);
       const double ffr = options_.solver.far_field_ratio;
-      const double core = default_core(ctx);
+      const detail::VelocityField field = induced_field(world, next, wake, ffr, default_core(ctx));
 #pragma omp parallel for schedule(dynamic, 16) num_threads(ctx.threads)
-      for (std::size_t k = 0; k < free_nodes.size(); ++k)
-        u[k] = induced_velocity(world, next, wake, *free_nodes[k], ffr, core);
+      for (std::size_t k = 0; k < free_nodes.size(); ++k) u[k] += field(*free_nodes[k]);
     }
     for (std::size_t k = 0; k < free_nodes.size(); ++k) *free_nodes[k] += dt * u[k];
   }
@@ -738,14 +786,14 @@ SolveSummary Solver::step(State& state, double dt) const {
 std::vector<Vector3> Solver::flow_velocity(const State& state,
                                            const std::vector<Vector3>& points) const {
   check(state);
-  const Context ctx{*model_, options_, impl_->cache, thread_count(options_)};
+  const Context ctx{*model_, options_, impl_->cache, thread_count(options_), &impl_->work};
   const World world = build_world(ctx, state);
   const WakePanels wake = collect_wake(ctx, state);
   std::vector<Vector3> out(points.size());
   const double ffr = options_.solver.far_field_ratio;
+  const detail::VelocityField field = induced_field(world, state, wake, ffr, 0.0);
 #pragma omp parallel for schedule(dynamic, 16) num_threads(ctx.threads)
-  for (std::size_t k = 0; k < points.size(); ++k)
-    out[k] = induced_velocity(world, state, wake, points[k], ffr, 0.0);
+  for (std::size_t k = 0; k < points.size(); ++k) out[k] = state.wind + field(points[k]);
   return out;
 }
 

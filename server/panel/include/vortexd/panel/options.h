@@ -15,6 +15,13 @@ enum class LinearSolver {
   kDenseLU,   ///< Eigen PartialPivLU: direct, O(N^3)
 };
 
+enum class Preconditioner {
+  /// Block Jacobi with the LU factorisation of each body's own doublet block, computed once per
+  /// geometry and cached with the influence coefficients (O(N^3) once, then O(N^2) per use).
+  kBlockLU,
+  kDiagonal,  ///< Eigen's default (Jacobi); no factorisation, ~50 iterations on a wing
+};
+
 enum class SurfaceVelocity {
   /// v = v_kinematic + grad(mu) (Maskew 1987; XFLR5's choice). The default: with the
   /// least-squares gradient it converges at second order (sphere: max |dCp| 0.017 at 2400
@@ -39,6 +46,7 @@ struct SolverOptions {
   LinearSolver linear_solver = LinearSolver::kBiCGSTAB;
   double tolerance = 1e-10;    ///< BiCGSTAB relative residual (paper, Table 3)
   int max_iterations = 20000;  ///< BiCGSTAB (paper, Table 3)
+  Preconditioner preconditioner = Preconditioner::kBlockLU;  ///< for BiCGSTAB
   /// Point source/doublet beyond this many panel diameters (influence.h); 0 = exact everywhere.
   double far_field_ratio = 5.0;
   SurfaceVelocity surface_velocity = SurfaceVelocity::kMaskew;
