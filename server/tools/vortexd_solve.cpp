@@ -629,7 +629,7 @@ int main(int argc, char** argv) {
                  "Surface velocity: maskew (v_kin + grad mu) or marcov (w + grad mu / 2)")->type_name("NAME")
       ->capture_default_str()->check(CLI::IsMember({"maskew", "marcov"}))->group(g_solver);
   app.add_option("--far-field", c.far_field,
-                 "Point-singularity approximation beyond this many panel diameters (0 = exact)")
+                 "Multipole (up to quadrupole) approximation of a panel beyond this many panel diameters (0 = exact)")
       ->capture_default_str()->type_name("RATIO")->group(g_solver);
   app.add_option("--tolerance", c.tolerance, "BiCGSTAB relative residual tolerance")->type_name("TOL")
       ->capture_default_str()->group(g_solver);

@@ -87,6 +87,30 @@ void require_converged(benchmark::State& st, const vp::SolveSummary& s) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// 0. Vortexje's own figure: the mean cost of the first 50 free-wake steps after an impulsive
+//    start, one wake row shed per step (row_length = V dt = 0.3 m at dt = 0.01 s). One
+//    iteration = 50 steps; the reported time is divided by 50 (per step).
+
+void BM_UnsteadyFirst50Steps(benchmark::State& st) {
+  const int threads = static_cast<int>(st.range(0));
+  vp::Options options = steady_options(threads);
+  options.wake.mode = vp::WakeMode::kFree;
+  options.wake.row_length = 0.3;
+  options.wake.max_rows = 100;
+  vp::Solver solver(wing_model(), options);
+  double rows = 0;
+  for (auto _ : st) {
+    vp::State state = solver.initial_state();
+    state.wind = wind_at(10.0);
+    for (int k = 0; k < 50; ++k) require_converged(st, solver.step(state, 0.01));
+    rows = state.wakes[0].rows();
+    benchmark::DoNotOptimize(state.pressure.data());
+  }
+  st.counters["wake_rows_at_end"] = rows;
+  st.counters["solver_threads"] = threads;
+}
+
+// ---------------------------------------------------------------------------------------------
 // 1. Cold steady solve: influence assembly (body-on-body cache build) + BiCGSTAB from zero.
 
 void BM_SteadyCold(benchmark::State& st) {
@@ -294,6 +318,13 @@ void BM_KernelDoubletVelocityFar(benchmark::State& st) { kernel_doublet_velocity
 
 // Iteration counts are fixed for the solver cases so that the whole suite, with
 // --benchmark_repetitions=5, stays well under three minutes on two cores (README.md).
+BENCHMARK(BM_UnsteadyFirst50Steps)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1);
 BENCHMARK(BM_SteadyCold)
     ->ArgName("threads")
     ->Arg(1)

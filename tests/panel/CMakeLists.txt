@@ -12,6 +12,7 @@ set(VORTEXD_PANEL_TESTS
   test_elliptic_wing
   test_unsteady
   test_invariance
+  test_scene
   test_bad_geometry
   test_solve_tool
 )
