@@ -25,6 +25,11 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 
+option(VORTEXD_BUILD_SERVICE "Build the gRPC contract, the session layer and the daemon" ON)
+
+if(VORTEXD_BUILD_SERVICE)
+  add_subdirectory(proto)
+endif()
 add_subdirectory(server)
 
 if(VORTEXD_BUILD_TESTS)

@@ -714,7 +714,10 @@ SolveSummary Solver::solve_steady(State& state) const {
   return summary;
 }
 
-SolveSummary Solver::step(State& state, double dt) const {
+SolveSummary Solver::step(State& state, double dt, const std::function<bool()>& cancel) const {
+  auto poll = [&] {
+    if (cancel && cancel()) throw Cancelled();
+  };
   if (!(dt > 0) || !std::isfinite(dt)) bad("dt = " + num(dt) + ": must be > 0 and finite");
   check(state);
   const Context ctx{*model_, options_, impl_->cache, thread_count(options_), &impl_->work};
@@ -748,6 +751,7 @@ SolveSummary Solver::step(State& state, double dt) const {
     }
     for (std::size_t k = 0; k < free_nodes.size(); ++k) *free_nodes[k] += dt * u[k];
   }
+  poll();
 
   // 2. Rigid motion of the bodies over dt with constant velocities.
   for (auto& bs : next.bodies) {
@@ -771,12 +775,14 @@ SolveSummary Solver::step(State& state, double dt) const {
     merge_far_wake(ws, topos[w], options_.wake.max_rows, &change);
   }
   const double wake_seconds = seconds_since(t0);
+  poll();
 
   // 4. Solve at t + dt.
   const bool has_previous = state.solved && state.doublet.size() == model_->panel_count();
   const Eigen::VectorXd previous = has_previous ? state.doublet : Eigen::VectorXd();
   SolveSummary summary = solve(ctx, next, has_previous ? &previous : nullptr, dt, &change);
   throw_if_failed(summary);
+  poll();
   summary.wake_seconds = wake_seconds;
   summary.total_seconds = seconds_since(t0);
   state = std::move(next);

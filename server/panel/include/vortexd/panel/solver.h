@@ -34,10 +34,14 @@
 // threads; results are independent of the thread count.
 //
 // Errors: std::invalid_argument for bad arguments (dt <= 0, non-finite or mismatched state),
-// with the field named; on throw the State is unchanged.
+// with the field named; std::runtime_error if the linear solve fails; Cancelled if the cancel
+// check turns true (it is polled between the phases of a step). On any throw the State is
+// unchanged.
 #pragma once
 
+#include <functional>
 #include <memory>
+#include <stdexcept>
 #include <string>
 
 #include "vortexd/panel/body.h"
@@ -45,6 +49,12 @@
 #include "vortexd/panel/state.h"
 
 namespace vortexd::panel {
+
+/// Thrown by step() when its cancel check returns true; the State is unchanged.
+class Cancelled : public std::runtime_error {
+ public:
+  Cancelled() : std::runtime_error("step cancelled") {}
+};
 
 struct SolveSummary {
   int iterations = 0;           ///< BiCGSTAB iterations (0 for LU)
@@ -80,8 +90,9 @@ class Solver {
   /// trailing edge along the local kinematic velocity; time does not advance.
   SolveSummary solve_steady(State& state) const;
 
-  /// One unsteady step of dt seconds (see the header comment). dt > 0 and finite.
-  SolveSummary step(State& state, double dt) const;
+  /// One unsteady step of dt seconds (see the header comment). dt > 0 and finite. cancel, if
+  /// given, is polled between phases (wake convection, assembly, solve).
+  SolveSummary step(State& state, double dt, const std::function<bool()>& cancel = {}) const;
 
   /// Velocity of the flow (wind plus induced) at world points, given a solved state.
   std::vector<Vector3> flow_velocity(const State& state, const std::vector<Vector3>& points) const;

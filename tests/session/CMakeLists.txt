@@ -1,0 +1,6 @@
+if(TARGET vortexd_session AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_session.cpp)
+  add_executable(test_session test_session.cpp)
+  target_link_libraries(test_session PRIVATE vortexd::session GTest::gtest_main)
+  target_include_directories(test_session PRIVATE ${PROJECT_SOURCE_DIR}/tests/panel)
+  gtest_discover_tests(test_session DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()
