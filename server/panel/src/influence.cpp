@@ -18,7 +18,9 @@ PanelData make_panel(const std::array<Vector3, 4>& given, int corners) {
   // a property of the shape, not of the corner numbering: a mirrored panel (corners listed the
   // other way round) is then split the same way, and mirror symmetry holds to rounding.
   std::array<Vector3, 4> c = given;
-  if (corners == 4 && (c[3] - c[1]).squaredNorm() < (c[2] - c[0]).squaredNorm())
+  // Near-ties keep the given order, so that rounding (e.g. of a rigid motion) cannot flip the
+  // split of a panel whose diagonals are equal, such as a rectangle or an isosceles trapezoid.
+  if (corners == 4 && (c[3] - c[1]).squaredNorm() < (1.0 - 1e-9) * (c[2] - c[0]).squaredNorm())
     c = {given[1], given[2], given[3], given[0]};
   p.corner = c;
   Vector3 normal_area;

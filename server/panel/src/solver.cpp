@@ -75,6 +75,7 @@ struct BodyCache {
   Eigen::MatrixXd D, S;                     // self blocks, row = collocation
   Eigen::MatrixXd Vdl, Vdm, Vsl, Vsm;       // tangential velocity influence (Marcov)
   std::vector<Gradient> gradient;
+  std::vector<Vector3> l, m;                // body-frame tangent frames of the panels
   // LU of D (the body's doublet block without wake): the block-Jacobi preconditioner. Built on
   // first use; a pure function of D, so results do not depend on when it was built.
   std::shared_ptr<const Eigen::PartialPivLU<Eigen::MatrixXd>> lu;
@@ -227,15 +228,18 @@ World build_world(const Context& ctx, const State& state) {
       }
     }
   }
-  // Tangent frames: l along the first edge, projected; m = n x l.
+  // Tangent frames: the body-frame frames of the cache, rotated, so that gradient weights
+  // (computed in the body frame) and world tangents always refer to the same basis.
   w.l.resize(w.panels.size());
   w.m.resize(w.panels.size());
-  for (std::size_t i = 0; i < w.panels.size(); ++i) {
-    const PanelData& p = w.panels[i];
-    Vector3 e = p.corner[1] - p.corner[0];
-    e -= e.dot(p.normal) * p.normal;
-    w.l[i] = e.norm() > 0 ? Vector3(e.normalized()) : p.normal.unitOrthogonal();
-    w.m[i] = p.normal.cross(w.l[i]);
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    const Eigen::Matrix3d R = w.transform[b].linear();
+    const BodyCache& c = ctx.cache[b];
+    const int b0 = ctx.model.body_begin(static_cast<int>(b));
+    for (std::size_t i = 0; i < c.l.size(); ++i) {
+      w.l[b0 + i] = R * c.l[i];
+      w.m[b0 + i] = R * c.m[i];
+    }
   }
   return w;
 }
@@ -334,7 +338,11 @@ void update_caches(const Context& ctx, const State& state) {
         panels.push_back(panel_of(bodies[b].surfaces[s], nodes[s], static_cast<int>(i),
                                   Eigen::Isometry3d::Identity()));
     const int n = static_cast<int>(panels.size());
-    std::vector<Vector3> l(n), m(n);
+    // Tangent frames: l along the first edge, projected onto the panel; m = n x l.
+    std::vector<Vector3>& l = c.l;
+    std::vector<Vector3>& m = c.m;
+    l.resize(n);
+    m.resize(n);
     for (int i = 0; i < n; ++i) {
       Vector3 e = panels[i].corner[1] - panels[i].corner[0];
       e -= e.dot(panels[i].normal) * panels[i].normal;
@@ -793,6 +801,7 @@ std::vector<Vector3> Solver::flow_velocity(const State& state,
                                            const std::vector<Vector3>& points) const {
   check(state);
   const Context ctx{*model_, options_, impl_->cache, thread_count(options_), &impl_->work};
+  update_caches(ctx, state);
   const World world = build_world(ctx, state);
   const WakePanels wake = collect_wake(ctx, state);
   std::vector<Vector3> out(points.size());
