@@ -1,11 +1,13 @@
 #include "vortexd/panel/solver.h"
 
 #include <omp.h>
+#include <sys/mman.h>
 
 #include <Eigen/Dense>
 #include <Eigen/IterativeLinearSolvers>
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <cmath>
 #include <sstream>
@@ -57,6 +59,25 @@ void Options::validate() const {
 
 namespace {
 
+// Dense N x N blocks are large (14 MB at 1300 panels); ask for transparent huge pages before
+// their first touch, which cuts the page-fault cost of building them several-fold (the kernel's
+// THP mode is "madvise" on Debian). Advisory: a refusal changes nothing but speed.
+void resize_huge(Eigen::MatrixXd& m, Eigen::Index rows, Eigen::Index cols) {
+  if (m.rows() == rows && m.cols() == cols) return;
+  m.resize(rows, cols);
+  constexpr std::uintptr_t kHuge = 2u << 20;
+  const auto begin = reinterpret_cast<std::uintptr_t>(m.data());
+  const auto end = begin + static_cast<std::uintptr_t>(m.size()) * sizeof(double);
+  const std::uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1), last = end & ~(kHuge - 1);
+  if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+}
+
+// In-place LU on storage of our own (so that it can be given huge pages too).
+struct BlockLU {
+  Eigen::MatrixXd storage;
+  std::unique_ptr<Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>>> lu;
+};
+
 struct Gradient {
   std::vector<int> neighbour;             // body-local panel index
   std::vector<Eigen::Vector2d> weight;    // (l, m) components, 1/m
@@ -78,7 +99,7 @@ struct BodyCache {
   std::vector<Vector3> l, m;                // body-frame tangent frames of the panels
   // LU of D (the body's doublet block without wake): the block-Jacobi preconditioner. Built on
   // first use; a pure function of D, so results do not depend on when it was built.
-  std::shared_ptr<const Eigen::PartialPivLU<Eigen::MatrixXd>> lu;
+  std::shared_ptr<BlockLU> lu;
 };
 
 // Block-Jacobi preconditioner for Eigen's BiCGSTAB: each body's cached LU. With one body the
@@ -88,7 +109,7 @@ class BlockLUPreconditioner {
  public:
   struct Block {
     int begin = 0, size = 0;
-    const Eigen::PartialPivLU<Eigen::MatrixXd>* lu = nullptr;
+    const Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>>* lu = nullptr;
   };
   BlockLUPreconditioner() = default;
   template <class M>
@@ -349,8 +370,8 @@ void update_caches(const Context& ctx, const State& state) {
       l[i] = e.norm() > 0 ? Vector3(e.normalized()) : panels[i].normal.unitOrthogonal();
       m[i] = panels[i].normal.cross(l[i]);
     }
-    c.D.resize(n, n);
-    c.S.resize(n, n);
+    resize_huge(c.D, n, n);
+    resize_huge(c.S, n, n);
     if (marcov) {
       c.Vdl.resize(n, n);
       c.Vdm.resize(n, n);
@@ -363,7 +384,7 @@ void update_caches(const Context& ctx, const State& state) {
       c.Vsm.resize(0, 0);
     }
     // Column-major storage: fill column j (source panel) for all rows i in one task.
-#pragma omp parallel for schedule(dynamic, 8) num_threads(ctx.threads)
+#pragma omp parallel for schedule(dynamic, 8) if (ctx.threads > 1) num_threads(ctx.threads)
     for (int j = 0; j < n; ++j) {
       const PanelData& pj = panels[j];
       for (int i = 0; i < n; ++i) {
@@ -504,7 +525,7 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
   // Matrix: cached self blocks, cross-body blocks, Kutta columns. Right-hand side: sources and
   // frozen wake rows. Marcov: wake velocity at collocation points.
   Eigen::MatrixXd& A = *ctx.work;
-  A.resize(n, n);
+  resize_huge(A, n, n);
   const int nb = static_cast<int>(ctx.model.bodies().size());
   Eigen::VectorXd source_rhs(n);  // -S sigma
   for (int b = 0; b < nb; ++b) {
@@ -516,7 +537,7 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
   std::vector<Vector3> kutta_vel(marcov ? static_cast<std::size_t>(n) * nk : 0);
   Eigen::VectorXd wake_rhs = Eigen::VectorXd::Zero(n);
   std::vector<Vector3> wake_w(n, Vector3::Zero());
-#pragma omp parallel for schedule(dynamic, 8) num_threads(ctx.threads)
+#pragma omp parallel for schedule(dynamic, 8) if (ctx.threads > 1) num_threads(ctx.threads)
   for (int i = 0; i < n; ++i) {
     const Vector3& x = world.panels[i].centroid;
     const int bi = world.body_of[i];
@@ -559,7 +580,7 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
   Eigen::VectorXd remesh_rhs;
   if (remesh && !remesh->empty() && previous) {
     remesh_rhs = Eigen::VectorXd::Zero(n);
-#pragma omp parallel for schedule(static) num_threads(ctx.threads)
+#pragma omp parallel for schedule(static) if (ctx.threads > 1) num_threads(ctx.threads)
     for (int i = 0; i < n; ++i) {
       const Vector3& x = world.panels[i].centroid;
       double r = 0.0;
@@ -601,9 +622,20 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
       std::vector<BlockLUPreconditioner::Block> blocks;
       for (int b = 0; b < nb; ++b) {
         BodyCache& c = ctx.cache[b];
-        if (!c.lu) c.lu = std::make_shared<const Eigen::PartialPivLU<Eigen::MatrixXd>>(c.D);
+        if (!c.lu) {
+          auto f = std::make_shared<BlockLU>();
+          resize_huge(f->storage, c.D.rows(), c.D.cols());
+          f->storage = c.D;
+          // Eigen's blocked LU threads its GEMMs over omp_get_max_threads() of the calling
+          // thread: hold it to the solver's thread count for the factorisation.
+          const int saved = omp_get_max_threads();
+          omp_set_num_threads(ctx.threads);
+          f->lu = std::make_unique<Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>>>(f->storage);
+          omp_set_num_threads(saved);
+          c.lu = std::move(f);
+        }
         blocks.push_back({ctx.model.body_begin(b), ctx.model.body_end(b) - ctx.model.body_begin(b),
-                          c.lu.get()});
+                          c.lu->lu.get()});
       }
       Eigen::BiCGSTAB<Eigen::MatrixXd, BlockLUPreconditioner> solver;
       solver.preconditioner().set_blocks(std::move(blocks));
@@ -640,7 +672,7 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
       const Eigen::VectorXd wm = c.Vdm * mu.segment(b0, nbp) + c.Vsm * sigma.segment(b0, nbp);
       for (int i = 0; i < nbp; ++i) w_t[b0 + i] = wl[i] * world.l[b0 + i] + wm[i] * world.m[b0 + i];
     }
-#pragma omp parallel for schedule(dynamic, 8) num_threads(ctx.threads)
+#pragma omp parallel for schedule(dynamic, 8) if (ctx.threads > 1) num_threads(ctx.threads)
     for (int i = 0; i < n; ++i) {
       Vector3 w = wake_w[i];
       for (int k = 0; k < nk; ++k)
@@ -754,7 +786,7 @@ SolveSummary Solver::step(State& state, double dt, const std::function<bool()>& 
       const WakePanels wake = collect_wake(ctx, next);
       const double ffr = options_.solver.far_field_ratio;
       const detail::VelocityField field = induced_field(world, next, wake, ffr, default_core(ctx));
-#pragma omp parallel for schedule(dynamic, 16) num_threads(ctx.threads)
+#pragma omp parallel for schedule(dynamic, 16) if (ctx.threads > 1) num_threads(ctx.threads)
       for (std::size_t k = 0; k < free_nodes.size(); ++k) u[k] += field(*free_nodes[k]);
     }
     for (std::size_t k = 0; k < free_nodes.size(); ++k) *free_nodes[k] += dt * u[k];
@@ -807,7 +839,7 @@ std::vector<Vector3> Solver::flow_velocity(const State& state,
   std::vector<Vector3> out(points.size());
   const double ffr = options_.solver.far_field_ratio;
   const detail::VelocityField field = induced_field(world, state, wake, ffr, 0.0);
-#pragma omp parallel for schedule(dynamic, 16) num_threads(ctx.threads)
+#pragma omp parallel for schedule(dynamic, 16) if (ctx.threads > 1) num_threads(ctx.threads)
   for (std::size_t k = 0; k < points.size(); ++k) out[k] = state.wind + field(points[k]);
   return out;
 }
