@@ -2,9 +2,12 @@
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
   find_package(CLI11 CONFIG REQUIRED)
   find_package(spdlog REQUIRED)
+  find_package(gRPC CONFIG REQUIRED)
   add_library(vortexd_service service.cpp convert.cpp)
   target_include_directories(vortexd_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(vortexd_service PUBLIC vortexd::session vortexd::proto gRPC::grpc++)
+  target_link_libraries(vortexd_service PUBLIC vortexd::session vortexd::proto gRPC::grpc++
+                        PRIVATE spdlog::spdlog)
+  target_compile_definitions(vortexd_service PRIVATE VORTEXD_VERSION="${PROJECT_VERSION}")
   add_executable(vortexd main.cpp)
   target_link_libraries(vortexd PRIVATE vortexd_service gRPC::grpc++_reflection CLI11::CLI11 spdlog::spdlog)
 endif()

@@ -146,6 +146,9 @@ class Session {
 
   const std::string& id() const { return id_; }
   Info info() const;
+  /// info() as of the last completed call; safe without mutex() and never waits for a call in
+  /// progress (ListSessions uses it, so a long Step does not stall it).
+  Info published() const;
   std::mutex& mutex() const { return mutex_; }
 
   /// Validates and applies. kInvalidArgument names the field: "bodies[1].attitude: ...",
@@ -188,6 +191,9 @@ class Session {
   std::deque<std::pair<std::string, Snapshot>> checkpoints_;
   std::uint64_t checkpoint_counter_ = 0;
   mutable std::mutex mutex_;
+  void publish();
+  mutable std::mutex published_mutex_;
+  Info published_;
 };
 
 /// Owns the sessions; thread-safe.

@@ -1,0 +1,211 @@
+// vortexd: the gRPC daemon serving vortexd.v1.Aerodynamics (plus grpc.health.v1 and server
+// reflection) over persistent panel-method sessions.
+//
+// Lifecycle: parse flags (command line and optional --config file), block SIGTERM / SIGINT, bind
+// the listening port (port 0 picks a free one; it is printed and written to --port-file), serve;
+// on SIGTERM or SIGINT stop accepting calls, let calls in flight finish for up to 30 s (then they
+// are cancelled), exit 0. Exit 1 when the port cannot be bound or the port file written; bad
+// flags exit with CLI11's non-zero codes (--help and --version exit 0).
+#include <pthread.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/resource_quota.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "service.h"
+#include "vortexd/session/session.h"
+
+namespace {
+
+constexpr int kShutdownGraceSeconds = 30;
+
+struct Config {
+  std::string listen = "127.0.0.1:50051";
+  std::string port_file;
+  int threads = 2 * static_cast<int>(std::max(1u, std::thread::hardware_concurrency())) + 2;
+  vortexd::session::Limits limits;
+  std::string log_level = "info";
+};
+
+/// The listening address with its port replaced by the one actually bound (for port 0).
+std::string bound_address(const std::string& address, int port) {
+  const auto colon = address.rfind(':');
+  const auto bracket = address.rfind(']');
+  if (colon == std::string::npos || (bracket != std::string::npos && bracket > colon)) return address;
+  return address.substr(0, colon + 1) + std::to_string(port);
+}
+
+/// Writes the port atomically (temporary file, then rename), so a reader never sees half of it.
+bool write_port_file(const std::string& path, int port) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) return false;
+    out << port << '\n';
+    out.close();
+    if (!out) return false;
+  }
+  return std::rename(tmp.c_str(), path.c_str()) == 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Block the shutdown signals before any thread starts, so every thread inherits the mask and
+  // only the sigwait() thread below receives them.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGTERM);
+  sigaddset(&stop_signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  Config c;
+  CLI::App app{"vortexd " + std::string(vortexd::daemon::version()) +
+               ": persistent unsteady panel-method sessions over gRPC (vortexd.v1.Aerodynamics, "
+               "grpc.health.v1, server reflection). Stops gracefully on SIGTERM / SIGINT.",
+               "vortexd"};
+  app.set_version_flag("--version", std::string(vortexd::daemon::version()));
+  app.set_config("--config", "",
+                 "Read flags from a TOML or INI file (one `name = value` per line, name = the long "
+                 "flag without --, e.g. max-sessions = 8); command-line flags take precedence")
+      ->type_name("FILE");
+  app.add_option("--listen", c.listen,
+                 "Address to listen on, host:port (IPv6 as [::1]:port); port 0 picks a free port, "
+                 "which is printed and written to --port-file")
+      ->capture_default_str()
+      ->type_name("ADDR");
+  app.add_option("--port-file", c.port_file,
+                 "Write the bound TCP port (decimal, one line) to this file once listening")
+      ->type_name("PATH");
+  app.add_option("--threads", c.threads,
+                 "Maximum gRPC server threads (threads) for calls in flight plus the pollers; "
+                 "calls beyond it are RESOURCE_EXHAUSTED; >= 2; default 2 x cores + 2")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 100000))
+      ->type_name("N");
+  app.add_option("--solver-threads", c.limits.solver_threads,
+                 "Default worker threads per session solve (when a session's solver.threads is 0); "
+                 "1 keeps concurrent sessions from oversubscribing the cores, 0 = all cores")
+      ->check(CLI::Range(0, 1024))
+      ->type_name("N")
+      ->default_val(1);
+  app.add_option("--max-sessions", c.limits.max_sessions, "Maximum open sessions (sessions)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20))
+      ->type_name("N");
+  app.add_option("--max-panels", c.limits.max_panels_per_session,
+                 "Maximum body panels per session (panels)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 24))
+      ->type_name("N");
+  app.add_option("--max-wake-panels", c.limits.max_wake_panels,
+                 "Maximum wake panels per session: wake.max_rows x trailing-edge segments (panels)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 28))
+      ->type_name("N");
+  app.add_option("--max-saved-states", c.limits.max_saved_states,
+                 "Checkpoints kept per session; saving more evicts the oldest (checkpoints)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 16))
+      ->type_name("N");
+  app.add_option("--max-message-bytes", c.limits.max_message_bytes,
+                 "Maximum gRPC message size, received and sent (bytes)")
+      ->capture_default_str()
+      ->check(CLI::Range(1024, 2147483647))
+      ->type_name("BYTES");
+  app.add_option("--log-level", c.log_level, "Log level on stderr (key=value lines); debug logs every call")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
+      ->type_name("LEVEL");
+  CLI11_PARSE(app, argc, argv);
+
+  auto logger = spdlog::stderr_color_mt("vortexd");
+  spdlog::set_default_logger(logger);
+  spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%eZ level=%l %v", spdlog::pattern_time_type::utc);
+  spdlog::set_level(spdlog::level::from_str(c.log_level));
+  spdlog::flush_on(spdlog::level::trace);
+
+  try {
+    vortexd::session::SessionManager sessions(c.limits);
+    vortexd::daemon::AerodynamicsService service(sessions);
+
+    grpc::EnableDefaultHealthCheckService(true);
+    grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+
+    grpc::ServerBuilder builder;
+    grpc::ResourceQuota quota("vortexd");
+    quota.SetMaxThreads(c.threads);
+    builder.SetResourceQuota(quota);
+    int port = 0;
+    // No SO_REUSEPORT: a second daemon on a port in use must fail, not share the port.
+    builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+    builder.AddListeningPort(c.listen, grpc::InsecureServerCredentials(), &port);
+    builder.SetMaxReceiveMessageSize(c.limits.max_message_bytes);
+    builder.SetMaxSendMessageSize(c.limits.max_message_bytes);
+    // Keepalive: ping idle clients every 30 s, drop them after 10 s without an answer; clients
+    // may ping us (also without calls in flight) as often as every 10 s.
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 30000);
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
+    builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+    builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+    builder.RegisterService(&service);
+
+    std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+    if (!server || port == 0) {
+      spdlog::error("event=listen_failed address={} error=\"cannot bind\"", c.listen);
+      return 1;
+    }
+    grpc::HealthCheckServiceInterface* health = server->GetHealthCheckService();
+    if (health) {
+      health->SetServingStatus("", true);
+      health->SetServingStatus("vortexd.v1.Aerodynamics", true);
+    }
+
+    const std::string address = bound_address(c.listen, port);
+    if (!c.port_file.empty() && !write_port_file(c.port_file, port)) {
+      spdlog::error("event=port_file_failed path={} error=\"{}\"", c.port_file, std::strerror(errno));
+      server->Shutdown(std::chrono::system_clock::now());
+      server->Wait();
+      return 1;
+    }
+    std::cout << "vortexd listening on " << address << " (port " << port << ")" << std::endl;
+    spdlog::info(
+        "event=listening version={} address={} port={} threads={} solver_threads={} max_sessions={} "
+        "max_panels={} max_wake_panels={} max_saved_states={} max_message_bytes={} log_level={}",
+        vortexd::daemon::version(), address, port, c.threads, c.limits.solver_threads,
+        c.limits.max_sessions, c.limits.max_panels_per_session, c.limits.max_wake_panels,
+        c.limits.max_saved_states, c.limits.max_message_bytes, c.log_level);
+
+    std::thread stopper([&] {
+      int sig = 0;
+      while (sigwait(&stop_signals, &sig) != 0) {
+      }
+      spdlog::info("event=shutdown signal={} grace_s={} sessions={}", sig == SIGTERM ? "SIGTERM" : "SIGINT",
+                   kShutdownGraceSeconds, sessions.size());
+      if (health) health->SetServingStatus(false);
+      server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(kShutdownGraceSeconds));
+    });
+    server->Wait();
+    stopper.join();
+    spdlog::info("event=stopped");
+    return 0;
+  } catch (const std::exception& e) {
+    spdlog::critical("event=fatal error=\"{}\"", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,269 @@
+#include "service.h"
+
+#include <cctype>
+#include <chrono>
+#include <exception>
+#include <mutex>
+#include <string>
+
+#include <spdlog/spdlog.h>
+
+#include "convert.h"
+
+#ifndef VORTEXD_VERSION
+#define VORTEXD_VERSION "unknown"
+#endif
+
+namespace vortexd::daemon {
+
+namespace {
+
+using session::Code;
+using session::SessionError;
+
+/// Longer status messages are cut: they travel in HTTP/2 trailers, whose size is limited, and
+/// may quote client-chosen names.
+constexpr std::size_t kMaxStatusMessage = 2048;
+
+const char* code_name(grpc::StatusCode code) {
+  switch (code) {
+    case grpc::StatusCode::OK: return "OK";
+    case grpc::StatusCode::CANCELLED: return "CANCELLED";
+    case grpc::StatusCode::UNKNOWN: return "UNKNOWN";
+    case grpc::StatusCode::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
+    case grpc::StatusCode::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
+    case grpc::StatusCode::NOT_FOUND: return "NOT_FOUND";
+    case grpc::StatusCode::ALREADY_EXISTS: return "ALREADY_EXISTS";
+    case grpc::StatusCode::PERMISSION_DENIED: return "PERMISSION_DENIED";
+    case grpc::StatusCode::RESOURCE_EXHAUSTED: return "RESOURCE_EXHAUSTED";
+    case grpc::StatusCode::FAILED_PRECONDITION: return "FAILED_PRECONDITION";
+    case grpc::StatusCode::ABORTED: return "ABORTED";
+    case grpc::StatusCode::OUT_OF_RANGE: return "OUT_OF_RANGE";
+    case grpc::StatusCode::UNIMPLEMENTED: return "UNIMPLEMENTED";
+    case grpc::StatusCode::INTERNAL: return "INTERNAL";
+    case grpc::StatusCode::UNAVAILABLE: return "UNAVAILABLE";
+    case grpc::StatusCode::DATA_LOSS: return "DATA_LOSS";
+    case grpc::StatusCode::UNAUTHENTICATED: return "UNAUTHENTICATED";
+    default: return "UNKNOWN";
+  }
+}
+
+/// A value for a key=value log line: quoted, with quotes, backslashes and control characters
+/// escaped, cut to a sane length.
+std::string quoted(const std::string& s, std::size_t max = 512) {
+  std::string out = "\"";
+  for (std::size_t i = 0; i < s.size() && i < max; ++i) {
+    const char c = s[i];
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (c == '\n') {
+      out += "\\n";
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      out += ' ';
+    } else {
+      out += c;
+    }
+  }
+  if (s.size() > max) out += "...";
+  out += '"';
+  return out;
+}
+
+/// A log value as is when it is a plain token, quoted otherwise.
+std::string token(const std::string& s) {
+  bool plain = !s.empty() && s.size() <= 128;
+  for (char c : s)
+    plain = plain && (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.' || c == ':');
+  return plain ? s : quoted(s, 128);
+}
+
+std::string cut(std::string message) {
+  if (message.size() > kMaxStatusMessage) {
+    message.resize(kMaxStatusMessage);
+    message += "...";
+  }
+  return message;
+}
+
+/// Runs one handler body: catches everything, checks the response size, logs.
+/// `session_id` is what the log line shows; the body may update it (CreateSession).
+template <class Body>
+grpc::Status handle(const char* method, grpc::ServerContext* context, std::string session_id,
+                    const google::protobuf::Message& response, const session::Limits& limits,
+                    Body&& body) noexcept {
+  const auto start = std::chrono::steady_clock::now();
+  grpc::Status status;
+  std::size_t bytes = 0;
+  try {
+    body(session_id);
+    bytes = response.ByteSizeLong();
+    const auto max = static_cast<std::size_t>(std::max(limits.max_message_bytes, 0));
+    if (bytes > max)
+      status = grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                            "the response would be " + std::to_string(bytes) +
+                                " bytes: exceeds max_message_bytes = " + std::to_string(max) +
+                                " (ask for less, e.g. without panel_fields or wake_geometry)");
+  } catch (const SessionError& e) {
+    status = grpc::Status(status_code(e.code(), context), cut(e.what()));
+  } catch (const std::exception& e) {
+    status = grpc::Status(grpc::StatusCode::INTERNAL, cut(std::string("internal error: ") + e.what()));
+  } catch (...) {
+    status = grpc::Status(grpc::StatusCode::INTERNAL, "internal error: unknown exception");
+  }
+  try {
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    const std::string sid = session_id.empty() ? std::string("-") : token(session_id);
+    if (status.ok()) {
+      spdlog::debug("method={} session={} code=OK ms={:.3f} bytes={}", method, sid, ms, bytes);
+    } else {
+      spdlog::warn("method={} session={} code={} ms={:.3f} peer={} error={}", method, sid,
+                   code_name(status.error_code()), ms, context ? token(context->peer()) : std::string("-"),
+                   quoted(status.error_message()));
+    }
+  } catch (...) {
+    // Logging must never turn an answer into a crash.
+  }
+  return status;
+}
+
+std::shared_ptr<session::Session> find(const session::SessionManager& sessions, const std::string& id) {
+  if (id.empty()) throw SessionError(Code::kInvalidArgument, "session_id is empty");
+  return sessions.get(id);
+}
+
+}  // namespace
+
+const char* version() { return VORTEXD_VERSION; }
+
+grpc::StatusCode status_code(Code code, const grpc::ServerContext* context) {
+  switch (code) {
+    case Code::kInvalidArgument: return grpc::StatusCode::INVALID_ARGUMENT;
+    case Code::kNotFound: return grpc::StatusCode::NOT_FOUND;
+    case Code::kResourceExhausted: return grpc::StatusCode::RESOURCE_EXHAUSTED;
+    case Code::kFailedPrecondition: return grpc::StatusCode::FAILED_PRECONDITION;
+    case Code::kAborted: return grpc::StatusCode::ABORTED;
+    case Code::kCancelled:
+      if (context && context->deadline() <= std::chrono::system_clock::now())
+        return grpc::StatusCode::DEADLINE_EXCEEDED;
+      return grpc::StatusCode::CANCELLED;
+    case Code::kInternal: return grpc::StatusCode::INTERNAL;
+  }
+  return grpc::StatusCode::INTERNAL;
+}
+
+grpc::Status AerodynamicsService::CreateSession(grpc::ServerContext* context,
+                                                const v1::CreateSessionRequest* request,
+                                                v1::CreateSessionResponse* response) {
+  return handle("CreateSession", context, "", *response, sessions_.limits(), [&](std::string& sid) {
+    session::SessionSetup setup = to_setup(*request, sessions_.limits());
+    const auto s = sessions_.create(std::move(setup));
+    sid = s->id();
+    std::lock_guard lock(s->mutex());
+    to_proto(s->info(), response->mutable_session());
+  });
+}
+
+grpc::Status AerodynamicsService::SetState(grpc::ServerContext* context, const v1::SetStateRequest* request,
+                                           v1::SetStateResponse* response) {
+  return handle("SetState", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
+    const auto s = find(sessions_, request->session_id());
+    const session::StateUpdate update = to_update(*request);
+    std::lock_guard lock(s->mutex());
+    s->set_state(update);
+    to_proto(s->info(), response->mutable_session());
+  });
+}
+
+grpc::Status AerodynamicsService::Step(grpc::ServerContext* context, const v1::StepRequest* request,
+                                       v1::StepResponse* response) {
+  return handle("Step", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
+    const auto s = find(sessions_, request->session_id());
+    const auto points = to_moment_points(request->moment_points(), "moment_points");
+    std::lock_guard lock(s->mutex());
+    const session::StepResult result =
+        s->step(request->dt(), request->step_index(), points, [context] { return context->IsCancelled(); });
+    to_proto(result, response);
+  });
+}
+
+grpc::Status AerodynamicsService::GetLoads(grpc::ServerContext* context, const v1::GetLoadsRequest* request,
+                                           v1::GetLoadsResponse* response) {
+  return handle("GetLoads", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
+    const auto s = find(sessions_, request->session_id());
+    const auto points = to_moment_points(request->moment_points(), "moment_points");
+    std::lock_guard lock(s->mutex());
+    to_proto(s->loads(points), response);
+    if (request->panel_fields())
+      for (const auto& f : s->fields()) to_proto(f, response->add_fields());
+    if (request->wake_geometry()) {
+      const auto wakes = s->wakes();
+      const auto& topology = s->model().wakes();
+      for (std::size_t k = 0; k < wakes.size(); ++k)
+        to_proto(wakes[k].first, wakes[k].second, wakes.size() == topology.size() ? &topology[k] : nullptr,
+                 response->add_wakes());
+    }
+  });
+}
+
+grpc::Status AerodynamicsService::SaveState(grpc::ServerContext* context, const v1::SaveStateRequest* request,
+                                            v1::SaveStateResponse* response) {
+  return handle("SaveState", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
+    const auto s = find(sessions_, request->session_id());
+    std::lock_guard lock(s->mutex());
+    response->set_checkpoint_id(s->save());
+    const session::Info info = s->info();
+    response->set_time_s(info.time);
+    response->set_step_index(info.step_index);
+    response->set_saved_states(static_cast<std::uint32_t>(std::max(info.saved_states, 0)));
+  });
+}
+
+grpc::Status AerodynamicsService::RestoreState(grpc::ServerContext* context,
+                                               const v1::RestoreStateRequest* request,
+                                               v1::RestoreStateResponse* response) {
+  return handle("RestoreState", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
+    const auto s = find(sessions_, request->session_id());
+    if (request->checkpoint_id().empty())
+      throw SessionError(Code::kInvalidArgument, "checkpoint_id is empty");
+    std::lock_guard lock(s->mutex());
+    s->restore(request->checkpoint_id(), request->discard());
+    to_proto(s->info(), response->mutable_session());
+  });
+}
+
+grpc::Status AerodynamicsService::CloseSession(grpc::ServerContext* context,
+                                               const v1::CloseSessionRequest* request,
+                                               v1::CloseSessionResponse* response) {
+  return handle("CloseSession", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
+    if (request->session_id().empty()) throw SessionError(Code::kInvalidArgument, "session_id is empty");
+    sessions_.close(request->session_id());
+  });
+}
+
+grpc::Status AerodynamicsService::ListSessions(grpc::ServerContext* context,
+                                               const v1::ListSessionsRequest* request,
+                                               v1::ListSessionsResponse* response) {
+  return handle("ListSessions", context, "", *response, sessions_.limits(), [&](std::string&) {
+    for (const auto& s : sessions_.list()) to_proto(s->published(), response->add_sessions());
+  });
+}
+
+grpc::Status AerodynamicsService::ServerInfo(grpc::ServerContext* context, const v1::ServerInfoRequest* request,
+                                             v1::ServerInfoResponse* response) {
+  return handle("ServerInfo", context, "", *response, sessions_.limits(), [&](std::string&) {
+    const session::Limits& l = sessions_.limits();
+    auto u32 = [](int v) { return static_cast<std::uint32_t>(std::max(v, 0)); };
+    response->set_version(version());
+    response->set_api("vortexd.v1");
+    response->set_max_sessions(u32(l.max_sessions));
+    response->set_max_panels_per_session(u32(l.max_panels_per_session));
+    response->set_max_wake_panels(u32(l.max_wake_panels));
+    response->set_max_saved_states(u32(l.max_saved_states));
+    response->set_max_message_bytes(u32(l.max_message_bytes));
+    response->set_sessions(u32(sessions_.size()));
+  });
+}
+
+}  // namespace vortexd::daemon

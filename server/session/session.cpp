@@ -1,0 +1,498 @@
+// Session: see session.h for the contract. Every mutating call works on a copy of the session's
+// Snapshot (or of its panel State) and commits with a move only once nothing can fail any more.
+#include "vortexd/session/session.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <set>
+#include <utility>
+
+#include "vortexd/panel/surface.h"
+
+namespace vortexd::session {
+
+namespace {
+
+[[noreturn]] void fail(Code code, const std::string& message) { throw SessionError(code, message); }
+[[noreturn]] void invalid(const std::string& message) { fail(Code::kInvalidArgument, message); }
+
+// Shortest representation that reads back to the same double.
+std::string num(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+// (built by appending: GCC 12 warns falsely (-Wrestrict) on "literal" + std::string&&)
+std::string vec(const Vector3& v) {
+  std::string out = "(";
+  out.append(num(v.x())).append(", ").append(num(v.y())).append(", ").append(num(v.z()));
+  return out.append(")");
+}
+
+std::string quat(const Eigen::Quaterniond& q) {
+  std::string out = "(w ";
+  out.append(num(q.w())).append(", x ").append(num(q.x())).append(", y ").append(num(q.y()));
+  return out.append(", z ").append(num(q.z())).append(")");
+}
+
+std::string field_of(std::size_t i) { return "bodies[" + std::to_string(i) + "]"; }
+
+// B -> W of a body state, with the attitude normalised exactly as the engine does.
+Eigen::Isometry3d transform_of(const panel::BodyState& bs) {
+  panel::Pose p = bs.pose;
+  p.attitude.normalize();
+  return p.transform();
+}
+
+int find_body(const panel::Model& model, const std::string& name) {
+  const auto& bodies = model.bodies();
+  for (std::size_t b = 0; b < bodies.size(); ++b)
+    if (bodies[b].name == name) return static_cast<int>(b);
+  return -1;
+}
+
+std::size_t total_nodes(const panel::Body& body) {
+  std::size_t n = 0;
+  for (const auto& s : body.surfaces) n += s.node_count();
+  return n;
+}
+
+// Checks that a deformed shape is still a valid closed mesh (non-degenerate panels).
+void check_deformed(const panel::Body& body, const std::vector<std::vector<Vector3>>& nodes,
+                    const std::string& field) {
+  for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
+    try {
+      panel::Surface deformed = body.surfaces[s];
+      deformed.set_nodes(nodes[s]);
+      deformed.validate(/*require_closed=*/true);
+    } catch (const panel::GeometryError& e) {
+      invalid(field + ": the deformed surface '" + body.surfaces[s].name() + "' of body '" +
+              body.name + "' is invalid: " + e.what());
+    }
+  }
+}
+
+// Rest shape plus the sum of amplitude_k * displacement_k; empty when every amplitude is zero
+// (so that the solver uses the rest shape and its cache, bit for bit).
+std::vector<std::vector<Vector3>> deformed_nodes(const panel::Body& body,
+                                                 const std::vector<Mode>& modes,
+                                                 const std::vector<double>& amplitudes) {
+  const bool any =
+      std::any_of(amplitudes.begin(), amplitudes.end(), [](double a) { return a != 0.0; });
+  std::vector<std::vector<Vector3>> out;
+  if (!any) return out;
+  out.resize(body.surfaces.size());
+  for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
+    out[s] = body.surfaces[s].nodes();
+    for (std::size_t k = 0; k < modes.size(); ++k) {
+      const double a = amplitudes[k];
+      if (a == 0.0) continue;
+      const auto& d = modes[k].displacement[s];
+      for (std::size_t v = 0; v < out[s].size(); ++v) out[s][v] += a * d[v];
+    }
+  }
+  return out;
+}
+
+// Moment points are validated before anything is computed or changed.
+void check_moment_points(const panel::Model& model, const std::map<std::string, Vector3>& points) {
+  for (const auto& [name, p] : points) {
+    if (find_body(model, name) < 0) invalid("moment_points: unknown body '" + name + "'");
+    if (!p.allFinite()) invalid("moment_points['" + name + "'] = " + vec(p) + ": must be finite");
+  }
+}
+
+LoadsResult make_loads(const panel::Model& model, const panel::State& state, double density,
+                       const std::map<std::string, Vector3>& points) {
+  LoadsResult out;
+  out.time = state.time;
+  out.step_index = static_cast<std::uint64_t>(state.step_index);
+  const auto& bodies = model.bodies();
+  try {
+    // The engine's default reference points for every body, then the given ones for the bodies
+    // named (loads are O(panels), negligible next to a solve). Bodies not named get exactly the
+    // engine's default bits.
+    out.loads = panel::compute_loads(model, state, density);
+    if (!points.empty()) {
+      std::vector<Vector3> reference;
+      reference.reserve(bodies.size());
+      for (std::size_t b = 0; b < bodies.size(); ++b) {
+        const auto it = points.find(bodies[b].name);
+        reference.push_back(it != points.end() ? it->second : out.loads[b].reference_point);
+      }
+      std::vector<panel::BodyLoads> custom = panel::compute_loads(model, state, density, reference);
+      for (std::size_t b = 0; b < bodies.size(); ++b)
+        if (points.count(bodies[b].name) != 0) out.loads[b] = std::move(custom[b]);
+    }
+  } catch (const std::invalid_argument& e) {
+    fail(Code::kInternal, std::string("loads: ") + e.what());
+  }
+  for (const auto& body : bodies) out.bodies.push_back(body.name);
+  return out;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+Session::Session(std::string id, SessionSetup setup, const Limits& limits)
+    : id_(std::move(id)), label_(std::move(setup.label)), limits_(limits) {
+  // 1. The setup itself: bodies, names, modes.
+  if (setup.bodies.empty()) invalid("bodies: at least one body is required");
+  std::set<std::string> names;
+  for (std::size_t b = 0; b < setup.bodies.size(); ++b) {
+    const BodySetup& bsu = setup.bodies[b];
+    const panel::Body& body = bsu.body;
+    const std::string field = field_of(b);
+    if (body.name.empty()) invalid(field + ".name: must not be empty");
+    if (!names.insert(body.name).second)
+      invalid(field + ".name = '" + body.name + "': duplicate body name");
+    std::set<std::string> mode_names;
+    for (std::size_t k = 0; k < bsu.modes.size(); ++k) {
+      const Mode& mode = bsu.modes[k];
+      const std::string mf = field + ".modes[" + std::to_string(k) + "]";
+      if (mode.name.empty()) invalid(mf + ".name: must not be empty");
+      if (!mode_names.insert(mode.name).second)
+        invalid(mf + ".name = '" + mode.name + "': duplicate mode name of body '" + body.name +
+                "'");
+      if (mode.displacement.size() != body.surfaces.size())
+        invalid(mf + ".displacement: expected " + std::to_string(body.surfaces.size()) +
+                " surfaces, got " + std::to_string(mode.displacement.size()));
+      for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
+        const auto& d = mode.displacement[s];
+        const std::string sf = mf + ".displacement[" + std::to_string(s) + "]";
+        if (d.size() != body.surfaces[s].node_count())
+          invalid(sf + ": expected " + std::to_string(body.surfaces[s].node_count()) +
+                  " nodes, got " + std::to_string(d.size()));
+        for (std::size_t v = 0; v < d.size(); ++v)
+          if (!d[v].allFinite())
+            invalid(sf + "[" + std::to_string(v) + "] = " + vec(d[v]) + ": must be finite");
+      }
+    }
+  }
+
+  // 2. Options, with the daemon's default thread count.
+  panel::Options options = std::move(setup.options);
+  if (options.solver.threads == 0 && limits.solver_threads > 0)
+    options.solver.threads = limits.solver_threads;
+  try {
+    options.validate();
+  } catch (const std::invalid_argument& e) {
+    invalid(std::string("options: ") + e.what());
+  }
+
+  // 3. The model (validates every surface).
+  std::vector<panel::Body> bodies;
+  bodies.reserve(setup.bodies.size());
+  for (auto& bsu : setup.bodies) bodies.push_back(std::move(bsu.body));
+  std::shared_ptr<const panel::Model> model;
+  try {
+    model = std::make_shared<const panel::Model>(std::move(bodies));
+  } catch (const panel::GeometryError& e) {
+    invalid(e.what());
+  } catch (const std::invalid_argument& e) {
+    invalid(e.what());
+  }
+
+  // 4. Limits.
+  if (model->panel_count() > limits.max_panels_per_session)
+    fail(Code::kResourceExhausted,
+         "max_panels_per_session = " + std::to_string(limits.max_panels_per_session) +
+             ": the session has " + std::to_string(model->panel_count()) + " panels");
+  long long segments = 0;
+  for (const auto& w : model->wakes()) segments += static_cast<long long>(w.segment_slots.size());
+  const long long wake_panels = segments * static_cast<long long>(options.wake.max_rows);
+  if (wake_panels > limits.max_wake_panels)
+    fail(Code::kResourceExhausted,
+         "max_wake_panels = " + std::to_string(limits.max_wake_panels) + ": wake.max_rows = " +
+             std::to_string(options.wake.max_rows) + " times " + std::to_string(segments) +
+             " trailing-edge segments allows " + std::to_string(wake_panels) + " wake panels");
+
+  // 5. Solver and initial state.
+  try {
+    solver_ = std::make_unique<panel::Solver>(model, std::move(options));
+  } catch (const std::invalid_argument& e) {
+    invalid(std::string("options: ") + e.what());
+  }
+  now_.state = solver_->initial_state();
+  setups_ = std::move(setup.bodies);  // the bodies were moved into the model; modes stay here
+  now_.amplitudes.resize(setups_.size());
+  for (std::size_t b = 0; b < setups_.size(); ++b)
+    now_.amplitudes[b].assign(setups_[b].modes.size(), 0.0);
+  publish();
+}
+
+Info Session::info() const {
+  Info out;
+  out.id = id_;
+  out.label = label_;
+  out.time = now_.state.time;
+  out.step_index = static_cast<std::uint64_t>(now_.state.step_index);
+  out.panels = model().panel_count();
+  const auto& topos = model().wakes();
+  for (std::size_t w = 0; w < topos.size() && w < now_.state.wakes.size(); ++w)
+    out.wake_panels += now_.state.wakes[w].rows() * static_cast<int>(topos[w].segment_slots.size());
+  out.saved_states = saved_states();
+  for (const auto& body : model().bodies()) out.bodies.push_back(body.name);
+  return out;
+}
+
+// Updates are applied in order to a copy of the snapshot; it is committed only when every one of
+// them (and the engine's check of the whole state) has passed. node_positions replace the shape
+// but keep the stored mode amplitudes; a later mode_amplitudes update rebuilds the shape from
+// the rest shape and all amplitudes. The stored last step is kept, so that a client retrying a
+// whole "SetState + Step" exchange still gets its replay.
+void Session::set_state(const StateUpdate& update) {
+  const panel::Model& m = model();
+  Snapshot next = now_;
+
+  if (update.wind) {
+    if (!update.wind->allFinite()) invalid("wind = " + vec(*update.wind) + ": must be finite");
+    next.state.wind = *update.wind;
+  }
+
+  for (std::size_t i = 0; i < update.bodies.size(); ++i) {
+    const BodyUpdate& u = update.bodies[i];
+    const std::string field = field_of(i);
+    const int b = find_body(m, u.body);
+    if (b < 0) invalid("unknown body '" + u.body + "'");
+    const panel::Body& body = m.bodies()[b];
+    const std::vector<Mode>& modes = setups_[b].modes;
+    panel::BodyState& bs = next.state.bodies[b];
+
+    auto finite = [&](const std::optional<Vector3>& v, const char* name) {
+      if (v && !v->allFinite())
+        invalid(field + "." + name + " = " + vec(*v) + ": must be finite (body '" + body.name +
+                "')");
+    };
+    finite(u.position, "position");
+    finite(u.velocity, "velocity");
+    finite(u.angular_velocity, "angular_velocity");
+    if (u.position) bs.pose.position = *u.position;
+    if (u.velocity) bs.velocity = *u.velocity;
+    if (u.angular_velocity) bs.angular_velocity = *u.angular_velocity;
+    if (u.attitude) {
+      const auto& c = u.attitude->coeffs();
+      const double norm = c.norm();
+      if (!c.allFinite() || !(norm >= 1e-6))
+        invalid(field + ".attitude = " + quat(*u.attitude) +
+                ": must be a finite quaternion of norm >= 1e-6 (body '" + body.name + "')");
+      bs.pose.attitude = u.attitude->normalized();
+    }
+
+    if (!u.mode_amplitudes.empty() && !u.node_positions.empty())
+      invalid(field + ": mode_amplitudes and node_positions are mutually exclusive (body '" +
+              body.name + "')");
+
+    if (!u.mode_amplitudes.empty()) {
+      std::vector<double>& amplitudes = next.amplitudes[b];
+      for (const auto& [name, a] : u.mode_amplitudes) {
+        const auto it = std::find_if(modes.begin(), modes.end(),
+                                     [&](const Mode& mode) { return mode.name == name; });
+        if (it == modes.end()) invalid("unknown mode '" + name + "' of body '" + body.name + "'");
+        if (!std::isfinite(a))
+          invalid(field + ".mode_amplitudes['" + name + "'] = " + num(a) + ": must be finite");
+        amplitudes[static_cast<std::size_t>(it - modes.begin())] = a;
+      }
+      bs.surface_nodes = deformed_nodes(body, modes, amplitudes);
+      if (!bs.surface_nodes.empty())
+        check_deformed(body, bs.surface_nodes, field + ".mode_amplitudes");
+    }
+
+    if (!u.node_positions.empty()) {
+      const std::size_t expected = total_nodes(body);
+      if (u.node_positions.size() != expected)
+        invalid(field + ".node_positions: expected " + std::to_string(expected) + ", got " +
+                std::to_string(u.node_positions.size()) + " (all nodes of body '" + body.name +
+                "', surfaces concatenated)");
+      for (std::size_t v = 0; v < u.node_positions.size(); ++v)
+        if (!u.node_positions[v].allFinite())
+          invalid(field + ".node_positions[" + std::to_string(v) +
+                  "] = " + vec(u.node_positions[v]) + ": must be finite");
+      std::vector<std::vector<Vector3>> nodes(body.surfaces.size());
+      std::size_t offset = 0;
+      for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
+        const std::size_t n = body.surfaces[s].node_count();
+        nodes[s].assign(u.node_positions.begin() + static_cast<std::ptrdiff_t>(offset),
+                        u.node_positions.begin() + static_cast<std::ptrdiff_t>(offset + n));
+        offset += n;
+      }
+      check_deformed(body, nodes, field + ".node_positions");
+      bs.surface_nodes = std::move(nodes);
+    }
+  }
+
+  try {
+    solver_->check(next.state);
+  } catch (const std::invalid_argument& e) {
+    invalid(e.what());
+  }
+  now_ = std::move(next);
+  publish();
+}
+
+StepResult Session::step(double dt, std::uint64_t expected_index,
+                         const std::map<std::string, Vector3>& moment_points,
+                         const CancelCheck& cancel) {
+  if (!(dt > 0) || !std::isfinite(dt)) invalid("dt = " + num(dt) + ": must be > 0 and finite");
+  check_moment_points(model(), moment_points);
+
+  const auto index = static_cast<std::uint64_t>(now_.state.step_index);
+  if (expected_index != index) {
+    const bool retry = index >= 1 && expected_index == index - 1;
+    // The retry of the last step: its stored answer (the retry's moment points are ignored).
+    if (retry && now_.last_step && dt == now_.last_dt) {
+      StepResult out = *now_.last_step;
+      out.replayed = true;
+      return out;
+    }
+    std::string message = "step_index " + std::to_string(expected_index) +
+                          " does not match the session's step index " + std::to_string(index);
+    if (retry && now_.last_step)
+      message += " (a retry of the last step must repeat its dt = " + num(now_.last_dt) +
+                 " exactly, got " + num(dt) + ")";
+    fail(Code::kAborted, message);
+  }
+
+  if (cancel && cancel()) fail(Code::kCancelled, "step cancelled before it started");
+  panel::State next = now_.state;
+  panel::SolveSummary summary;
+  try {
+    summary = solver_->step(next, dt, cancel);
+  } catch (const panel::Cancelled& e) {
+    fail(Code::kCancelled, e.what());
+  } catch (const std::invalid_argument& e) {
+    invalid(e.what());
+  } catch (const std::runtime_error& e) {
+    fail(Code::kInternal, std::string("solver failed: ") + e.what());
+  }
+
+  StepResult result;
+  static_cast<LoadsResult&>(result) =
+      make_loads(model(), next, solver_->options().density, moment_points);
+  result.summary = std::move(summary);
+  result.replayed = false;
+  if (cancel && cancel()) fail(Code::kCancelled, "step cancelled before it committed");
+
+  // Commit.
+  now_.state = std::move(next);
+  now_.last_step = result;
+  now_.last_dt = dt;
+  publish();
+  return result;
+}
+
+LoadsResult Session::loads(const std::map<std::string, Vector3>& moment_points) const {
+  if (!now_.state.solved) fail(Code::kFailedPrecondition, "no loads yet: call Step first");
+  check_moment_points(model(), moment_points);
+  return make_loads(model(), now_.state, solver_->options().density, moment_points);
+}
+
+std::vector<BodyFields> Session::fields() const {
+  const panel::Model& m = model();
+  const panel::State& state = now_.state;
+  if (!state.solved || state.pressure.size() != m.panel_count())
+    fail(Code::kFailedPrecondition, "no fields yet: call Step first");
+  Eigen::VectorXd cp;
+  try {
+    cp = panel::pressure_coefficients(m, state, solver_->options().density);
+  } catch (const std::invalid_argument& e) {
+    fail(Code::kInternal, std::string("fields: ") + e.what());
+  }
+  const bool has_velocity =
+      state.surface_velocity.size() == static_cast<std::size_t>(m.panel_count());
+  const bool has_doublet = state.doublet.size() == m.panel_count();
+  const bool has_source = state.source.size() == m.panel_count();
+
+  std::vector<BodyFields> out;
+  out.reserve(m.bodies().size());
+  for (std::size_t b = 0; b < m.bodies().size(); ++b) {
+    const panel::Body& body = m.bodies()[b];
+    const panel::BodyState& bs = state.bodies[b];
+    const Eigen::Isometry3d t = transform_of(bs);
+    BodyFields f;
+    f.body = body.name;
+    for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
+      const panel::Surface& surface = body.surfaces[s];
+      const auto& nodes = bs.surface_nodes.empty() ? surface.nodes() : bs.surface_nodes[s];
+      const int base = static_cast<int>(f.nodes.size());
+      for (const auto& x : nodes) f.nodes.push_back(t * x);
+      for (const auto& p : surface.panels()) {
+        std::array<int, 4> q = p;
+        for (int& k : q)
+          if (k >= 0) k += base;
+        f.panels.push_back(q);
+      }
+    }
+    const int begin = m.body_begin(static_cast<int>(b)), end = m.body_end(static_cast<int>(b));
+    const auto n = static_cast<std::size_t>(end - begin);
+    f.cp.reserve(n);
+    f.pressure.reserve(n);
+    f.doublet.reserve(n);
+    f.source.reserve(n);
+    f.velocity.reserve(n);
+    for (int g = begin; g < end; ++g) {
+      f.cp.push_back(cp[g]);
+      f.pressure.push_back(state.pressure[g]);
+      f.doublet.push_back(has_doublet ? state.doublet[g] : 0.0);
+      f.source.push_back(has_source ? state.source[g] : 0.0);
+      f.velocity.push_back(has_velocity ? state.surface_velocity[static_cast<std::size_t>(g)]
+                                        : Vector3::Zero());
+    }
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+std::vector<std::pair<std::string, panel::WakeState>> Session::wakes() const {
+  const panel::Model& m = model();
+  std::vector<std::pair<std::string, panel::WakeState>> out;
+  const auto& topos = m.wakes();
+  for (std::size_t w = 0; w < topos.size() && w < now_.state.wakes.size(); ++w) {
+    if (now_.state.wakes[w].rows() < 1) continue;
+    out.emplace_back(m.bodies()[topos[w].body].name, now_.state.wakes[w]);
+  }
+  return out;
+}
+
+std::string Session::save() {
+  if (limits_.max_saved_states < 1)
+    fail(Code::kResourceExhausted,
+         "max_saved_states = " + std::to_string(limits_.max_saved_states) +
+             ": checkpoints are disabled");
+  std::string checkpoint_id = "cp-" + std::to_string(checkpoint_counter_ + 1);
+  checkpoints_.emplace_back(checkpoint_id, now_);
+  ++checkpoint_counter_;
+  while (checkpoints_.size() > static_cast<std::size_t>(limits_.max_saved_states))
+    checkpoints_.pop_front();
+  publish();
+  return checkpoint_id;
+}
+
+void Session::restore(const std::string& checkpoint_id, bool discard) {
+  const auto it = std::find_if(checkpoints_.begin(), checkpoints_.end(),
+                               [&](const auto& c) { return c.first == checkpoint_id; });
+  if (it == checkpoints_.end()) fail(Code::kNotFound, "unknown checkpoint '" + checkpoint_id + "'");
+  if (discard) {
+    now_ = std::move(it->second);
+    checkpoints_.erase(it);
+  } else {
+    now_ = it->second;
+  }
+  publish();
+}
+
+void Session::publish() {
+  Info snapshot = info();
+  std::lock_guard lock(published_mutex_);
+  published_ = std::move(snapshot);
+}
+
+Info Session::published() const {
+  std::lock_guard lock(published_mutex_);
+  return published_;
+}
+
+}  // namespace vortexd::session
