@@ -31,6 +31,7 @@ if(VORTEXD_BUILD_SERVICE)
   add_subdirectory(proto)
 endif()
 add_subdirectory(server)
+add_subdirectory(client)
 
 if(VORTEXD_BUILD_TESTS)
   enable_testing()
