@@ -36,7 +36,9 @@ constexpr int kShutdownGraceSeconds = 30;
 struct Config {
   std::string listen = "127.0.0.1:50051";
   std::string port_file;
-  int threads = 2 * static_cast<int>(std::max(1u, std::thread::hardware_concurrency())) + 2;
+  // Calls in flight plus gRPC's own pollers count against this: keep room for many sessions
+  // stepping at once (each call's solve uses --solver-threads cores).
+  int threads = 64;
   vortexd::session::Limits limits;
   std::string log_level = "info";
 };
@@ -94,7 +96,7 @@ int main(int argc, char** argv) {
       ->type_name("PATH");
   app.add_option("--threads", c.threads,
                  "Maximum gRPC server threads (threads) for calls in flight plus the pollers; "
-                 "calls beyond it are RESOURCE_EXHAUSTED; >= 2; default 2 x cores + 2")
+                 "calls beyond it are RESOURCE_EXHAUSTED; >= 2")
       ->capture_default_str()
       ->check(CLI::Range(2, 100000))
       ->type_name("N");

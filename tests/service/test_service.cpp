@@ -1,0 +1,1039 @@
+// Integration tests of the vortexd daemon over localhost: every test starts the real binary
+// (daemon_fixture.h) and talks to it through the generated vortexd.v1 stubs; in-process
+// reference results come from panel::Solver directly, built the way the daemon converts the
+// request (server/daemon/convert.cpp: a NACA section from naca4(code, airfoil_panels) used
+// unchanged, a .dat section re-panelled by resample(parse_dat(...)); reference values from
+// wing_reference(); moment point at the root quarter chord).
+//
+// "Bitwise" below means EXPECT_EQ on doubles: the daemon runs the same engine code on the same
+// inputs, and the engine's results do not depend on its thread count (solver.h).
+#include <gtest/gtest.h>
+
+#include <google/protobuf/util/message_differencer.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "daemon_fixture.h"
+#include "vortexd/panel/airfoil.h"
+#include "vortexd/panel/body.h"
+#include "vortexd/panel/loads.h"
+#include "vortexd/panel/options.h"
+#include "vortexd/panel/solver.h"
+#include "vortexd/panel/state.h"
+#include "vortexd/panel/wing.h"
+#include "vortexd/v1/vortexd.grpc.pb.h"
+
+#ifndef VORTEXD_SOURCE_DIR
+#error "VORTEXD_SOURCE_DIR must be defined (tests/service/CMakeLists.txt)"
+#endif
+
+namespace {
+
+namespace v1 = vortexd::v1;
+namespace vp = vortexd::panel;
+using vortexd::testing::context;
+using vortexd::testing::Daemon;
+using vp::Vector3;
+using Stub = v1::Aerodynamics::Stub;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kDensity = 1.2;
+const std::vector<std::string> kOneThread = {"--solver-threads", "1"};
+
+std::string text(const grpc::Status& s) {
+  return "status " + std::to_string(static_cast<int>(s.error_code())) + ": " + s.error_message();
+}
+
+#define ASSERT_OK(expr)                                        \
+  do {                                                         \
+    const grpc::Status status_ = (expr);                       \
+    ASSERT_TRUE(status_.ok()) << #expr << " -> " << text(status_); \
+  } while (0)
+#define EXPECT_OK(expr)                                        \
+  do {                                                         \
+    const grpc::Status status_ = (expr);                       \
+    EXPECT_TRUE(status_.ok()) << #expr << " -> " << text(status_); \
+  } while (0)
+
+Vector3 wind_at(double speed, double alpha_deg) {
+  return speed * Vector3(std::cos(alpha_deg * kDeg), 0.0, std::sin(alpha_deg * kDeg));
+}
+
+void set(v1::Vec3* out, const Vector3& v) {
+  out->set_x(v.x());
+  out->set_y(v.y());
+  out->set_z(v.z());
+}
+
+/// Empty when equal (doubles compared exactly); else the differences, shortened.
+std::string differences(const google::protobuf::Message& a, const google::protobuf::Message& b) {
+  google::protobuf::util::MessageDifferencer d;
+  std::string report;
+  d.ReportDifferencesToString(&report);
+  if (d.Compare(a, b)) return "";
+  if (report.empty()) report = "(differ)";
+  return report.size() > 3000 ? report.substr(0, 3000) + "..." : report;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Geometry: the same wing as a request and as an engine Body.
+
+struct WingParams {
+  const char* naca;
+  int airfoil_panels;
+  double span;
+  int spanwise;
+  double chord;
+};
+/// The paper's validation wing (1312 panels).
+constexpr WingParams kValidationWing{"0012", 32, 6.0, 40, 1.0};
+/// A small wing for the quick tests: 16 x 8 panels plus tip caps (144 panels).
+constexpr WingParams kSmallWing{"0012", 16, 4.0, 8, 1.0};
+/// A big wing for the deadline and shutdown tests (48 x 60 + 48 = 2928 panels).
+constexpr WingParams kBigWing{"0012", 48, 6.0, 60, 1.0};
+
+v1::BodySpec wing_message(const std::string& name, const WingParams& p) {
+  v1::BodySpec body;
+  body.set_name(name);
+  auto* s = body.add_surfaces();
+  s->set_name(name);
+  auto* w = s->mutable_wing();
+  w->mutable_airfoil()->set_naca(p.naca);
+  w->set_airfoil_panels(static_cast<std::uint32_t>(p.airfoil_panels));
+  w->set_span(p.span);
+  w->set_spanwise_panels(static_cast<std::uint32_t>(p.spanwise));
+  w->set_spacing(v1::WingSpec::SPACING_UNIFORM);
+  w->set_root_chord(p.chord);
+  w->set_tip_chord(p.chord);
+  return body;
+}
+
+vp::Body body_of(const std::string& name, const vp::WingSpec& spec) {
+  vp::Body body{name, {vp::build_wing(spec)}, {}};
+  const vp::WingReference ref = vp::wing_reference(spec);
+  body.reference.area = ref.area;
+  body.reference.chord = ref.mean_aerodynamic_chord;
+  body.reference.span = ref.span;
+  body.reference.moment_point = Vector3(0.25 * spec.root_chord, 0.0, 0.0);
+  return body;
+}
+
+vp::Body wing_body(const std::string& name, const WingParams& p) {
+  vp::WingSpec spec;
+  spec.name = name;
+  spec.airfoil = vp::naca4(p.naca, p.airfoil_panels);
+  spec.airfoil_panels = 0;  // already in panel layout (as the daemon does)
+  spec.span = p.span;
+  spec.spanwise_panels = p.spanwise;
+  spec.spacing = vp::SpanSpacing::kUniform;
+  spec.root_chord = spec.tip_chord = p.chord;
+  return body_of(name, spec);
+}
+
+std::string clark_y_text() {
+  const std::string path = VORTEXD_SOURCE_DIR "/server/panel/data/clark-y.dat";
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (s.str().empty()) ADD_FAILURE() << "cannot read " << path;
+  return s.str();
+}
+
+/// The kite of KITE.md as a parametric wing (Clark-Y, 18 x 18 panels plus tip caps).
+v1::BodySpec kite_message(bool steering_mode) {
+  v1::BodySpec body;
+  body.set_name("kite");
+  auto* s = body.add_surfaces();
+  s->set_name("canopy");
+  auto* w = s->mutable_wing();
+  w->mutable_airfoil()->set_dat_text(clark_y_text());
+  w->set_airfoil_panels(18);
+  w->set_span(11.25);
+  w->set_spanwise_panels(18);
+  w->set_root_chord(3.0);
+  w->set_tip_chord(0.75);
+  w->set_alignment(v1::WingSpec::ALIGN_TRAILING_EDGE);
+  w->set_arc_radius(5.0237);
+  if (steering_mode) {
+    auto* m = body.add_modes();
+    m->set_name("steering");
+    m->set_steering_scale(1.0);
+  }
+  return body;
+}
+
+/// A closed unit cube (6 outward quads), non-lifting: nodes (+-0.5)^3, index x + 2y + 4z.
+v1::BodySpec cube_message(const std::string& name) {
+  v1::BodySpec body;
+  body.set_name(name);
+  auto* mesh = body.add_surfaces()->mutable_mesh();
+  for (int i = 0; i < 8; ++i)
+    set(mesh->add_nodes(), Vector3((i & 1) ? 0.5 : -0.5, (i & 2) ? 0.5 : -0.5, (i & 4) ? 0.5 : -0.5));
+  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : faces)
+    for (int c : f) mesh->add_corners(c);
+  body.mutable_reference()->set_area(1.0);
+  return body;
+}
+
+v1::CreateSessionRequest create_request(const v1::BodySpec& body, double density = kDensity) {
+  v1::CreateSessionRequest r;
+  *r.add_bodies() = body;
+  r.set_density(density);
+  return r;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The daemon's API with a deadline on every call.
+
+class Api {
+ public:
+  explicit Api(const Daemon& daemon) : stub_(daemon.stub()) {}
+  Stub& stub() { return *stub_; }
+
+  grpc::Status create(const v1::CreateSessionRequest& request, std::string* id,
+                      v1::SessionInfo* info = nullptr) {
+    v1::CreateSessionResponse response;
+    const grpc::Status s = stub_->CreateSession(context().get(), request, &response);
+    if (s.ok()) {
+      *id = response.session().session_id();
+      if (info) *info = response.session();
+    }
+    return s;
+  }
+  grpc::Status set_state(const v1::SetStateRequest& request) {
+    v1::SetStateResponse response;
+    return stub_->SetState(context().get(), request, &response);
+  }
+  grpc::Status set_wind(const std::string& id, const Vector3& wind) {
+    v1::SetStateRequest r;
+    r.set_session_id(id);
+    set(r.mutable_wind(), wind);
+    return set_state(r);
+  }
+  grpc::Status step(const std::string& id, double dt, std::uint64_t index, v1::StepResponse* out,
+                    std::chrono::milliseconds timeout = vortexd::testing::kRpcTimeout) {
+    v1::StepRequest r;
+    r.set_session_id(id);
+    r.set_dt(dt);
+    r.set_step_index(index);
+    return stub_->Step(context(timeout).get(), r, out);
+  }
+  grpc::Status loads(const std::string& id, bool fields, bool wakes, v1::GetLoadsResponse* out) {
+    v1::GetLoadsRequest r;
+    r.set_session_id(id);
+    r.set_panel_fields(fields);
+    r.set_wake_geometry(wakes);
+    return stub_->GetLoads(context().get(), r, out);
+  }
+  grpc::Status list(v1::ListSessionsResponse* out) {
+    return stub_->ListSessions(context().get(), v1::ListSessionsRequest(), out);
+  }
+  /// SessionInfo from ListSessions; NOT_FOUND when the id is not listed.
+  grpc::Status info(const std::string& id, v1::SessionInfo* out) {
+    v1::ListSessionsResponse all;
+    const grpc::Status s = list(&all);
+    if (!s.ok()) return s;
+    for (const auto& i : all.sessions())
+      if (i.session_id() == id) {
+        *out = i;
+        return grpc::Status::OK;
+      }
+    return grpc::Status(grpc::StatusCode::NOT_FOUND, "not listed: " + id);
+  }
+  int session_count() {
+    v1::ListSessionsResponse all;
+    return list(&all).ok() ? all.sessions_size() : -1;
+  }
+  grpc::Status save(const std::string& id, std::string* checkpoint) {
+    v1::SaveStateRequest r;
+    r.set_session_id(id);
+    v1::SaveStateResponse response;
+    const grpc::Status s = stub_->SaveState(context().get(), r, &response);
+    if (s.ok()) *checkpoint = response.checkpoint_id();
+    return s;
+  }
+  grpc::Status restore(const std::string& id, const std::string& checkpoint, bool discard = false,
+                       v1::SessionInfo* info = nullptr) {
+    v1::RestoreStateRequest r;
+    r.set_session_id(id);
+    r.set_checkpoint_id(checkpoint);
+    r.set_discard(discard);
+    v1::RestoreStateResponse response;
+    const grpc::Status s = stub_->RestoreState(context().get(), r, &response);
+    if (s.ok() && info) *info = response.session();
+    return s;
+  }
+
+ private:
+  std::unique_ptr<Stub> stub_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// In-process reference: one Solver, one State, stepped like a session.
+
+struct Engine {
+  Engine(vp::Body body, const Vector3& wind, double density = kDensity, int threads = 1)
+      : model(std::make_shared<const vp::Model>(std::vector<vp::Body>{std::move(body)})),
+        options(make_options(density, threads)),
+        solver(model, options),
+        state(solver.initial_state()) {
+    state.wind = wind;
+  }
+  static vp::Options make_options(double density, int threads) {
+    vp::Options o;
+    o.density = density;
+    o.solver.threads = threads;
+    return o;
+  }
+  std::vector<vp::BodyLoads> step(double dt) {
+    const vp::SolveSummary s = solver.step(state, dt);
+    EXPECT_TRUE(s.converged) << s.message;
+    return vp::compute_loads(*model, state, options.density);
+  }
+  std::shared_ptr<const vp::Model> model;
+  vp::Options options;
+  vp::Solver solver;
+  vp::State state;
+};
+
+void expect_bitwise(const v1::BodyLoads& got, const vp::BodyLoads& want, const std::string& where) {
+  SCOPED_TRACE(where);
+  EXPECT_EQ(got.force().x(), want.force.x());
+  EXPECT_EQ(got.force().y(), want.force.y());
+  EXPECT_EQ(got.force().z(), want.force.z());
+  EXPECT_EQ(got.moment().x(), want.moment.x());
+  EXPECT_EQ(got.moment().y(), want.moment.y());
+  EXPECT_EQ(got.moment().z(), want.moment.z());
+  EXPECT_EQ(got.dynamic_pressure(), want.dynamic_pressure);
+  EXPECT_EQ(got.coefficients().cl(), want.CL());
+  EXPECT_EQ(got.coefficients().cd(), want.CD());
+  EXPECT_EQ(got.coefficients().cm(), want.Cm());
+  EXPECT_EQ(got.coefficients().cl_trefftz(), want.CL_trefftz);
+}
+
+/// GetLoads panel fields and wake geometry of body 0 against the engine state, bitwise.
+void expect_state_bitwise(const v1::GetLoadsResponse& got, const vp::State& want) {
+  ASSERT_EQ(got.fields_size(), 1);
+  const auto& f = got.fields(0);
+  ASSERT_EQ(f.doublet_size(), want.doublet.size());
+  for (int i = 0; i < f.doublet_size(); ++i) {
+    EXPECT_EQ(f.doublet(i), want.doublet[i]) << "doublet[" << i << "]";
+    EXPECT_EQ(f.pressure(i), want.pressure[i]) << "pressure[" << i << "]";
+    if (f.doublet(i) != want.doublet[i] || f.pressure(i) != want.pressure[i]) return;
+  }
+  ASSERT_EQ(got.wakes_size(), 1);
+  const auto& w = got.wakes(0);
+  const vp::WakeState& ws = want.wakes.at(0);
+  EXPECT_EQ(w.slots(), static_cast<std::uint32_t>(ws.slots));
+  ASSERT_EQ(static_cast<std::size_t>(w.nodes_size()), ws.nodes.size());
+  ASSERT_EQ(static_cast<std::size_t>(w.strength_size()), ws.strength.size());
+  for (int i = 0; i < w.nodes_size(); ++i) {
+    const bool same = w.nodes(i).x() == ws.nodes[i].x() && w.nodes(i).y() == ws.nodes[i].y() &&
+                      w.nodes(i).z() == ws.nodes[i].z();
+    EXPECT_TRUE(same) << "wake node " << i;
+    if (!same) return;
+  }
+  for (int i = 0; i < w.strength_size(); ++i) EXPECT_EQ(w.strength(i), ws.strength[i]) << i;
+}
+
+/// A session as seen from outside: its info and its loads with fields and wakes (or the code
+/// GetLoads answered).
+struct Snapshot {
+  v1::SessionInfo info;
+  grpc::StatusCode loads_code = grpc::StatusCode::UNKNOWN;
+  v1::GetLoadsResponse loads;
+};
+
+Snapshot snapshot(Api& api, const std::string& id) {
+  Snapshot s;
+  EXPECT_OK(api.info(id, &s.info));
+  s.loads_code = api.loads(id, true, true, &s.loads).error_code();
+  return s;
+}
+
+void expect_unchanged(const Snapshot& before, const Snapshot& after) {
+  EXPECT_EQ(differences(before.info, after.info), "") << "SessionInfo changed";
+  EXPECT_EQ(before.loads_code, after.loads_code) << "GetLoads answers differently";
+  EXPECT_EQ(differences(before.loads, after.loads), "") << "GetLoads changed";
+}
+
+// ---------------------------------------------------------------------------------------------
+// 1. The daemon's loads are the engine's, to the last bit.
+
+TEST(Service, ValidationWingMatchesEngineBitwise) {
+  Daemon daemon(kOneThread);
+  Api api(daemon);
+  const Vector3 wind = wind_at(30.0, 10.0);
+  std::string id;
+  v1::SessionInfo info;
+  ASSERT_OK(api.create(create_request(wing_message("wing", kValidationWing)), &id, &info));
+  EXPECT_EQ(info.panels(), 1312u);
+  EXPECT_EQ(info.step_index(), 0u);
+  ASSERT_OK(api.set_wind(id, wind));
+
+  Engine engine(wing_body("wing", kValidationWing), wind);
+  for (std::uint64_t k = 0; k < 5; ++k) {
+    v1::StepResponse r;
+    ASSERT_OK(api.step(id, 0.01, k, &r));
+    const auto want = engine.step(0.01);
+    EXPECT_FALSE(r.replayed());
+    EXPECT_EQ(r.step_index(), k + 1);
+    EXPECT_EQ(r.time_s(), engine.state.time);
+    EXPECT_TRUE(r.summary().converged());
+    ASSERT_EQ(r.loads_size(), 1);
+    EXPECT_EQ(r.loads(0).body(), "wing");
+    expect_bitwise(r.loads(0), want[0], "step " + std::to_string(k));
+  }
+  v1::GetLoadsResponse full;
+  ASSERT_OK(api.loads(id, true, true, &full));
+  expect_bitwise(full.loads(0), vp::compute_loads(*engine.model, engine.state, kDensity)[0], "GetLoads");
+  expect_state_bitwise(full, engine.state);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2. Checkpoints: save, step, restore, step again.
+
+TEST(Service, SaveStepRestoreStepIsIdentical) {
+  Daemon daemon(kOneThread);
+  Api api(daemon);
+  std::string id;
+  ASSERT_OK(api.create(create_request(wing_message("wing", kSmallWing)), &id));
+  ASSERT_OK(api.set_wind(id, wind_at(25.0, 6.0)));
+  v1::StepResponse r;
+  for (std::uint64_t k = 0; k < 3; ++k) ASSERT_OK(api.step(id, 0.01, k, &r));
+
+  std::string cp;
+  ASSERT_OK(api.save(id, &cp));
+  const Snapshot at_save = snapshot(api, id);
+  ASSERT_EQ(at_save.info.saved_states(), 1u);
+
+  auto run = [&](std::vector<v1::StepResponse>* steps, v1::GetLoadsResponse* end) {
+    for (std::uint64_t k = 3; k < 7; ++k) {
+      v1::StepResponse s;
+      ASSERT_OK(api.step(id, k % 2 ? 0.01 : 0.015, k, &s));
+      s.clear_summary();  // timings differ
+      steps->push_back(s);
+    }
+    ASSERT_OK(api.loads(id, true, true, end));
+  };
+  std::vector<v1::StepResponse> first, second;
+  v1::GetLoadsResponse first_end, second_end;
+  run(&first, &first_end);
+
+  v1::SessionInfo restored;
+  ASSERT_OK(api.restore(id, cp, false, &restored));
+  EXPECT_EQ(differences(restored, at_save.info), "");
+  expect_unchanged(at_save, snapshot(api, id));  // the whole state is back, bit for bit
+
+  run(&second, &second_end);
+  ASSERT_EQ(first.size(), second.size());
+  for (std::size_t k = 0; k < first.size(); ++k) {
+    EXPECT_EQ(differences(first[k], second[k]), "") << "step " << k + 3;
+    EXPECT_EQ(first[k].loads(0).force().z(), second[k].loads(0).force().z());
+    EXPECT_EQ(first[k].loads(0).moment().y(), second[k].loads(0).moment().y());
+  }
+  ASSERT_EQ(first_end.fields_size(), 1);
+  ASSERT_EQ(first_end.wakes_size(), 1);
+  EXPECT_GT(first_end.wakes(0).nodes_size(), 0);
+  EXPECT_EQ(differences(first_end.fields(0), second_end.fields(0)), "") << "panel fields";
+  EXPECT_EQ(differences(first_end.wakes(0), second_end.wakes(0)), "") << "wake geometry";
+
+  // discard = true drops the checkpoint: a second restore of it is NOT_FOUND.
+  v1::SessionInfo after_discard;
+  ASSERT_OK(api.restore(id, cp, true, &after_discard));
+  EXPECT_EQ(after_discard.saved_states(), 0u);
+  EXPECT_EQ(after_discard.step_index(), 3u);
+  EXPECT_EQ(api.restore(id, cp).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 3. Interleaved sessions do not disturb each other.
+
+TEST(Service, InterleavedSessionsAreIndependent) {
+  Daemon daemon(kOneThread);
+  Api api(daemon);
+  const std::array<Vector3, 2> winds = {wind_at(30.0, 10.0), wind_at(18.0, -3.0)};
+  std::array<std::string, 2> ids;
+  for (int s = 0; s < 2; ++s) {
+    ASSERT_OK(api.create(create_request(wing_message("wing", kSmallWing)), &ids[s]));
+    ASSERT_OK(api.set_wind(ids[s], winds[s]));
+  }
+  Engine a(wing_body("wing", kSmallWing), winds[0]), b(wing_body("wing", kSmallWing), winds[1]);
+  std::array<Engine*, 2> alone = {&a, &b};
+  for (std::uint64_t k = 0; k < 6; ++k)
+    for (int s = 0; s < 2; ++s) {
+      v1::StepResponse r;
+      ASSERT_OK(api.step(ids[s], 0.01, k, &r));
+      expect_bitwise(r.loads(0), alone[s]->step(0.01)[0],
+                     "session " + std::to_string(s) + " step " + std::to_string(k));
+    }
+  for (int s = 0; s < 2; ++s) {
+    v1::GetLoadsResponse full;
+    ASSERT_OK(api.loads(ids[s], true, true, &full));
+    expect_state_bitwise(full, alone[s]->state);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 4. Idempotent retry; wrong index -> ABORTED.
+
+TEST(Service, RetryIsIdempotentAndWrongIndexAborts) {
+  Daemon daemon(kOneThread);
+  Api api(daemon);
+  std::string id;
+  ASSERT_OK(api.create(create_request(wing_message("wing", kSmallWing)), &id));
+  ASSERT_OK(api.set_wind(id, wind_at(30.0, 5.0)));
+  v1::StepResponse r0, r1;
+  ASSERT_OK(api.step(id, 0.01, 0, &r0));
+  ASSERT_OK(api.step(id, 0.02, 1, &r1));
+  EXPECT_FALSE(r1.replayed());
+  EXPECT_EQ(r1.step_index(), 2u);
+  const Snapshot before = snapshot(api, id);
+  EXPECT_EQ(before.info.step_index(), 2u);
+
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    v1::StepResponse again;
+    ASSERT_OK(api.step(id, 0.02, 1, &again));
+    EXPECT_TRUE(again.replayed());
+    EXPECT_EQ(again.step_index(), 2u);
+    EXPECT_EQ(again.time_s(), r1.time_s());
+    ASSERT_EQ(again.loads_size(), 1);
+    EXPECT_EQ(again.loads(0).force().x(), r1.loads(0).force().x());
+    EXPECT_EQ(again.loads(0).force().z(), r1.loads(0).force().z());
+    EXPECT_EQ(again.loads(0).moment().y(), r1.loads(0).moment().y());
+    EXPECT_EQ(differences(again.loads(0), r1.loads(0)), "");
+    expect_unchanged(before, snapshot(api, id));
+  }
+
+  struct Bad {
+    double dt;
+    std::uint64_t index;
+  };
+  for (const Bad bad : {Bad{0.01, 0}, Bad{0.01, 3}, Bad{0.01, 100}, Bad{0.01, 1} /* dt differs */}) {
+    v1::StepResponse r;
+    const grpc::Status s = api.step(id, bad.dt, bad.index, &r);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::ABORTED) << "index " << bad.index << ": " << text(s);
+    expect_unchanged(before, snapshot(api, id));
+  }
+
+  v1::StepResponse r2;
+  ASSERT_OK(api.step(id, 0.01, 2, &r2));
+  EXPECT_FALSE(r2.replayed());
+  EXPECT_EQ(r2.step_index(), 3u);
+
+  // The engine agrees with the whole sequence (the retries did not step).
+  Engine engine(wing_body("wing", kSmallWing), wind_at(30.0, 5.0));
+  engine.step(0.01);
+  engine.step(0.02);
+  expect_bitwise(r2.loads(0), engine.step(0.01)[0], "after the retries");
+}
+
+// ---------------------------------------------------------------------------------------------
+// 5. Error classes: the status code, and the session unchanged afterwards.
+//
+// Two identical sessions ("subject" and "control") take the same valid calls; only the subject
+// gets the bad one. Afterwards the subject's SessionInfo and GetLoads (with panel fields and
+// wakes) are compared with the snapshot taken before the bad call, and then both sessions take
+// one more step: their answers must still be identical, which catches a bad call that changed
+// hidden state (wind, pose, amplitudes) without showing it in GetLoads.
+
+class ServiceErrors : public ::testing::Test {
+ protected:
+  void start(std::vector<std::string> args = {}, const v1::BodySpec* body = nullptr) {
+    args.insert(args.end(), kOneThread.begin(), kOneThread.end());
+    daemon_ = std::make_unique<Daemon>(args);
+    api_ = std::make_unique<Api>(*daemon_);
+    v1::BodySpec spec = body ? *body : wing_message("wing", kSmallWing);
+    if (!body) {
+      auto* m = spec.add_modes();
+      m->set_name("steering");
+      m->set_steering_scale(0.2);
+    }
+    body_name_ = spec.name();
+    for (std::string* id : {&subject_, &control_}) {
+      ASSERT_OK(api_->create(create_request(spec), id));
+      ASSERT_OK(api_->set_wind(*id, wind_at(20.0, 7.0)));
+      v1::StepResponse r;
+      for (std::uint64_t k = 0; k < 2; ++k) ASSERT_OK(api_->step(*id, 0.01, k, &r));
+    }
+    take_snapshot();
+  }
+  void take_snapshot() { before_ = snapshot(*api_, subject_); }
+
+  void expect_subject_unchanged() {
+    SCOPED_TRACE("subject unchanged");
+    expect_unchanged(before_, snapshot(*api_, subject_));
+    const std::uint64_t index = before_.info.step_index();
+    v1::StepResponse a, b;
+    ASSERT_OK(api_->step(subject_, 0.01, index, &a));
+    ASSERT_OK(api_->step(control_, 0.01, index, &b));
+    a.clear_summary();
+    b.clear_summary();
+    EXPECT_EQ(differences(a, b), "") << "the next step differs from the control session's";
+    v1::GetLoadsResponse la, lb;
+    ASSERT_OK(api_->loads(subject_, true, true, &la));
+    ASSERT_OK(api_->loads(control_, true, true, &lb));
+    EXPECT_EQ(differences(la, lb), "") << "the state after the next step differs from the control's";
+  }
+
+  v1::SetStateRequest request_for_subject() const {
+    v1::SetStateRequest r;
+    r.set_session_id(subject_);
+    return r;
+  }
+
+  void expect_code(const grpc::Status& s, grpc::StatusCode code, const std::string& in_message = "") {
+    EXPECT_EQ(s.error_code(), code) << text(s);
+    if (!in_message.empty()) {
+      EXPECT_NE(s.error_message().find(in_message), std::string::npos)
+          << "the message should name '" << in_message << "': " << s.error_message();
+    }
+  }
+
+  std::unique_ptr<Daemon> daemon_;
+  std::unique_ptr<Api> api_;
+  std::string subject_, control_, body_name_;
+  Snapshot before_;
+};
+
+TEST_F(ServiceErrors, NanWindIsInvalidArgument) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  for (int axis = 0; axis < 3; ++axis) {
+    v1::SetStateRequest r = request_for_subject();
+    Vector3 w = wind_at(20.0, 7.0);
+    w[axis] = kNaN;
+    set(r.mutable_wind(), w);
+    expect_code(api_->set_state(r), grpc::StatusCode::INVALID_ARGUMENT, "wind");
+  }
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, NanVelocityIsInvalidArgument) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  {
+    v1::SetStateRequest r = request_for_subject();
+    auto* b = r.add_bodies();
+    b->set_body(body_name_);
+    set(b->mutable_velocity(), Vector3(1.0, kNaN, 0.0));
+    expect_code(api_->set_state(r), grpc::StatusCode::INVALID_ARGUMENT, "velocity");
+  }
+  {  // a valid wind in the same request must not be applied either
+    v1::SetStateRequest r = request_for_subject();
+    set(r.mutable_wind(), wind_at(40.0, 2.0));
+    auto* b = r.add_bodies();
+    b->set_body(body_name_);
+    set(b->mutable_angular_velocity(), Vector3(0.0, 0.0, std::numeric_limits<double>::infinity()));
+    expect_code(api_->set_state(r), grpc::StatusCode::INVALID_ARGUMENT, "angular_velocity");
+  }
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, ZeroQuaternionIsInvalidArgument) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  v1::SetStateRequest r = request_for_subject();
+  set(r.mutable_wind(), wind_at(40.0, 2.0));
+  auto* b = r.add_bodies();
+  b->set_body(body_name_);
+  set(b->mutable_position(), Vector3(1.0, 2.0, 3.0));
+  b->mutable_attitude();  // all four components zero
+  expect_code(api_->set_state(r), grpc::StatusCode::INVALID_ARGUMENT, "attitude");
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, NonPositiveDtIsInvalidArgument) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  for (double dt : {0.0, -0.01, kNaN, std::numeric_limits<double>::infinity()}) {
+    v1::StepResponse r;
+    expect_code(api_->step(subject_, dt, before_.info.step_index(), &r),
+                grpc::StatusCode::INVALID_ARGUMENT, "dt");
+  }
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, UnknownBodyIsInvalidArgument) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  v1::SetStateRequest r = request_for_subject();
+  set(r.mutable_wind(), wind_at(40.0, 2.0));
+  auto* b = r.add_bodies();
+  b->set_body("no_such_body");
+  set(b->mutable_velocity(), Vector3(1.0, 0.0, 0.0));
+  expect_code(api_->set_state(r), grpc::StatusCode::INVALID_ARGUMENT, "no_such_body");
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, UnknownModeIsInvalidArgument) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  v1::SetStateRequest r = request_for_subject();
+  auto* b = r.add_bodies();
+  b->set_body(body_name_);
+  (*b->mutable_mode_amplitudes())["steering"] = 0.5;  // valid, must not be applied
+  (*b->mutable_mode_amplitudes())["no_such_mode"] = 1.0;
+  expect_code(api_->set_state(r), grpc::StatusCode::INVALID_ARGUMENT, "no_such_mode");
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, MalformedMeshIsInvalidArgument) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  const int sessions = api_->session_count();
+  {  // a panel corner out of range
+    v1::BodySpec cube = cube_message("cube");
+    cube.mutable_surfaces(0)->mutable_mesh()->set_corners(5, 8);
+    std::string id;
+    const grpc::Status s = api_->create(create_request(cube), &id);
+    expect_code(s, grpc::StatusCode::INVALID_ARGUMENT, "corners");
+  }
+  {  // an open mesh: one face missing
+    v1::BodySpec cube = cube_message("cube");
+    auto* corners = cube.mutable_surfaces(0)->mutable_mesh()->mutable_corners();
+    corners->Truncate(corners->size() - 4);
+    std::string id;
+    expect_code(api_->create(create_request(cube), &id), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  {  // the intact cube is accepted (the two failures were the defects, not the cube)
+    std::string id;
+    ASSERT_OK(api_->create(create_request(cube_message("cube")), &id));
+    v1::CloseSessionRequest close;
+    close.set_session_id(id);
+    v1::CloseSessionResponse closed;
+    ASSERT_OK(api_->stub().CloseSession(context().get(), close, &closed));
+  }
+  EXPECT_EQ(api_->session_count(), sessions);
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, UnknownSessionIsNotFound) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  const std::string nope = "s-999-0123456789abcdef";
+  auto& stub = api_->stub();
+  {
+    v1::SetStateRequest r;
+    r.set_session_id(nope);
+    set(r.mutable_wind(), wind_at(1.0, 0.0));
+    expect_code(api_->set_state(r), grpc::StatusCode::NOT_FOUND);
+  }
+  v1::StepResponse step;
+  expect_code(api_->step(nope, 0.01, 0, &step), grpc::StatusCode::NOT_FOUND);
+  v1::GetLoadsResponse loads;
+  expect_code(api_->loads(nope, false, false, &loads), grpc::StatusCode::NOT_FOUND);
+  std::string cp;
+  expect_code(api_->save(nope, &cp), grpc::StatusCode::NOT_FOUND);
+  expect_code(api_->restore(nope, "cp-1"), grpc::StatusCode::NOT_FOUND);
+  v1::CloseSessionRequest close;
+  close.set_session_id(nope);
+  v1::CloseSessionResponse closed;
+  expect_code(stub.CloseSession(context().get(), close, &closed), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(api_->session_count(), 2);
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, MaxSessionsIsResourceExhausted) {
+  ASSERT_NO_FATAL_FAILURE(start({"--max-sessions", "2"}));
+  v1::ServerInfoResponse server;
+  ASSERT_OK(api_->stub().ServerInfo(context().get(), v1::ServerInfoRequest(), &server));
+  EXPECT_EQ(server.max_sessions(), 2u);
+  EXPECT_EQ(server.sessions(), 2u);
+  EXPECT_EQ(server.api(), "vortexd.v1");
+  std::string id;
+  const grpc::Status s = api_->create(create_request(wing_message("wing", kSmallWing)), &id);
+  expect_code(s, grpc::StatusCode::RESOURCE_EXHAUSTED, "max_sessions");
+  EXPECT_EQ(api_->session_count(), 2);
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, MaxPanelsIsResourceExhausted) {
+  // The subject is a 6-panel cube: the wing is the session that does not fit.
+  const v1::BodySpec cube = cube_message("cube");
+  ASSERT_NO_FATAL_FAILURE(start({"--max-panels", "100"}, &cube));
+  for (const auto& params : {kSmallWing, kValidationWing}) {
+    std::string id;
+    const grpc::Status s = api_->create(create_request(wing_message("wing", params)), &id);
+    expect_code(s, grpc::StatusCode::RESOURCE_EXHAUSTED, "max_panels");
+  }
+  EXPECT_EQ(api_->session_count(), 2);
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, LoadsBeforeStepIsFailedPrecondition) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  std::string fresh;
+  ASSERT_OK(api_->create(create_request(wing_message("wing", kSmallWing)), &fresh));
+  v1::SessionInfo info_before, info_after;
+  ASSERT_OK(api_->info(fresh, &info_before));
+  for (const bool fields : {false, true}) {
+    v1::GetLoadsResponse r;
+    expect_code(api_->loads(fresh, fields, fields, &r), grpc::StatusCode::FAILED_PRECONDITION);
+  }
+  ASSERT_OK(api_->info(fresh, &info_after));
+  EXPECT_EQ(differences(info_before, info_after), "");
+  EXPECT_EQ(info_after.step_index(), 0u);
+  // The fresh session then works like any other.
+  ASSERT_OK(api_->set_wind(fresh, wind_at(20.0, 7.0)));
+  v1::StepResponse r;
+  ASSERT_OK(api_->step(fresh, 0.01, 0, &r));
+  EXPECT_EQ(r.step_index(), 1u);
+  expect_subject_unchanged();
+}
+
+TEST_F(ServiceErrors, RestoreUnknownCheckpointIsNotFound) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  std::string cp;
+  ASSERT_OK(api_->save(subject_, &cp));
+  take_snapshot();  // with saved_states = 1
+  for (const std::string& bad : {std::string("cp-999"), cp + "x"}) {
+    expect_code(api_->restore(subject_, bad), grpc::StatusCode::NOT_FOUND, bad);
+    expect_code(api_->restore(subject_, bad, true), grpc::StatusCode::NOT_FOUND, bad);
+  }
+  {  // an empty id is malformed rather than unknown: either answer is fine, the session stays
+    const grpc::Status s = api_->restore(subject_, "");
+    EXPECT_TRUE(s.error_code() == grpc::StatusCode::INVALID_ARGUMENT ||
+                s.error_code() == grpc::StatusCode::NOT_FOUND)
+        << text(s);
+  }
+  expect_code(api_->restore(control_, cp), grpc::StatusCode::NOT_FOUND);  // not the control's
+  expect_subject_unchanged();
+}
+
+// ---------------------------------------------------------------------------------------------
+// 6. Deadlines: a step that runs out of time leaves a consistent session.
+
+TEST(Service, DeadlineLeavesConsistentState) {
+  Daemon daemon(kOneThread);
+  Api api(daemon);
+  const Vector3 wind = wind_at(30.0, 10.0);
+  std::string id;
+  ASSERT_OK(api.create(create_request(wing_message("wing", kValidationWing)), &id));
+  ASSERT_OK(api.set_wind(id, wind));
+
+  v1::StepResponse quick;
+  const grpc::Status s = api.step(id, 0.01, 0, &quick, std::chrono::milliseconds(1));
+  // GetLoads takes the session's lock, so it answers only once a step given up by the client has
+  // finished on the server (ListSessions reports the info of the last completed call at once).
+  v1::GetLoadsResponse after;
+  const grpc::Status g = api.loads(id, false, false, &after);
+  const bool committed = g.ok();
+  v1::SessionInfo info;
+  ASSERT_OK(api.info(id, &info));
+  v1::StepResponse r;
+  if (s.ok()) {
+    EXPECT_TRUE(committed) << text(g);
+    EXPECT_EQ(quick.step_index(), 1u);
+    EXPECT_EQ(info.step_index(), 1u);
+    ASSERT_OK(api.step(id, 0.01, 0, &r));  // the retry answers the stored step
+    EXPECT_TRUE(r.replayed());
+  } else {
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << text(s);
+    // A step that gave up changed nothing. (It may also have committed in the instant between
+    // its last cancel check and the deadline; then the old index is an idempotent retry.)
+    if (!committed) {
+      EXPECT_EQ(g.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << text(g);
+      EXPECT_EQ(info.step_index(), 0u);
+      EXPECT_EQ(info.time_s(), 0.0);
+      EXPECT_EQ(info.wake_panels(), 0u);
+    } else {
+      EXPECT_EQ(info.step_index(), 1u);
+    }
+    ASSERT_OK(api.step(id, 0.01, 0, &r));  // the old index works either way
+    EXPECT_EQ(r.replayed(), committed);
+  }
+  EXPECT_EQ(r.step_index(), 1u);
+  const char* path = s.ok()       ? "completed in time"
+                     : !committed ? "DEADLINE_EXCEEDED, session unchanged"
+                                  : "DEADLINE_EXCEEDED after the commit, retried";
+  RecordProperty("outcome", path);
+  std::printf("[   INFO   ] 1 ms step: %s\n", path);
+  Engine engine(wing_body("wing", kValidationWing), wind);
+  expect_bitwise(r.loads(0), engine.step(0.01)[0], "the step after the deadline");
+  v1::StepResponse next;
+  ASSERT_OK(api.step(id, 0.01, 1, &next));
+  expect_bitwise(next.loads(0), engine.step(0.01)[0], "the step after that");
+}
+
+// ---------------------------------------------------------------------------------------------
+// 7. Health and graceful shutdown.
+
+TEST(Service, HealthCheckIsServing) {
+  Daemon daemon;
+  int serving = -1;
+  const grpc::Status s = vortexd::testing::health_check(daemon.channel(), "", &serving);
+  ASSERT_TRUE(s.ok()) << text(s);
+  EXPECT_EQ(serving, 1) << "grpc.health.v1 SERVING";
+}
+
+TEST(Service, SigtermExitsZero) {
+  Daemon daemon;
+  Api api(daemon);
+  std::string id;
+  ASSERT_OK(api.create(create_request(wing_message("wing", kSmallWing)), &id));
+  EXPECT_EQ(daemon.stop(), 0) << daemon.log();
+  EXPECT_FALSE(daemon.running());
+}
+
+TEST(Service, SigtermFinishesTheCallInFlight) {
+  Daemon daemon(kOneThread);
+  Api api(daemon);
+  std::string id;
+  ASSERT_OK(api.create(create_request(wing_message("wing", kBigWing)), &id));
+  ASSERT_OK(api.set_wind(id, wind_at(30.0, 10.0)));
+  // The first step of a 2928-panel wing assembles the influence matrix (about a second on one
+  // thread): SIGTERM arrives while it runs.
+  grpc::Status in_flight;
+  v1::StepResponse r;
+  std::thread caller([&] { in_flight = api.step(id, 0.01, 0, &r); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const int status = daemon.stop();
+  caller.join();
+  EXPECT_TRUE(in_flight.ok()) << "the call in flight at SIGTERM: " << text(in_flight);
+  if (in_flight.ok()) {
+    EXPECT_EQ(r.step_index(), 1u);
+  }
+  EXPECT_EQ(status, 0) << daemon.log();
+}
+
+// ---------------------------------------------------------------------------------------------
+// 8. Concurrency: 8 client threads share 4 sessions; each session's result is its serial replay.
+//    Up to 4 Step calls are in flight at once (one per session, under the client-side lock), with
+//    the daemon's default --threads. A gRPC sync server whose thread quota is too small for that
+//    answers RESOURCE_EXHAUSTED "Server Threadpool Exhausted", which this test reports as an
+//    RPC error.
+
+TEST(Service, ConcurrentClientsMatchSerialReplay) {
+  Daemon daemon(kOneThread);
+  constexpr int kSessions = 4, kThreads = 8;
+  constexpr std::uint64_t kSteps = 20;
+  auto dt_of = [](std::uint64_t k) { return 0.01 + 0.0025 * static_cast<double>(k % 3); };
+  auto wind_of = [](int s) { return wind_at(20.0 + 3.0 * s, 2.0 + 2.5 * s); };
+
+  struct Slot {
+    std::mutex mutex;  // client side: one call per session at a time, so indices stay correct
+    std::string id;
+    std::uint64_t next = 0;
+    v1::StepResponse last;
+  };
+  std::array<Slot, kSessions> slots;
+  {
+    Api api(daemon);
+    for (int s = 0; s < kSessions; ++s) {
+      ASSERT_OK(api.create(create_request(wing_message("wing", kSmallWing)), &slots[s].id));
+      ASSERT_OK(api.set_wind(slots[s].id, wind_of(s)));
+    }
+  }
+
+  std::mutex errors_mutex;
+  std::vector<std::string> errors;
+  std::atomic<bool> stop{false};
+  std::atomic<int> calls{0};
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t)
+    threads.emplace_back([&, t] {
+      const std::array<int, 2> pair = {t % kSessions, (t + 1) % kSessions};
+      auto stub = daemon.stub();
+      for (int turn = 0; turn < 4 * static_cast<int>(kSteps) && !stop; ++turn) {
+        if (std::chrono::steady_clock::now() > give_up) {
+          const std::lock_guard<std::mutex> lock(errors_mutex);
+          errors.push_back("thread " + std::to_string(t) + ": out of time");
+          stop = true;
+          return;
+        }
+        Slot& slot = slots[pair[turn % 2]];
+        const std::lock_guard<std::mutex> lock(slot.mutex);
+        if (slot.next >= kSteps) {
+          if (slots[pair[0]].next >= kSteps && slots[pair[1]].next >= kSteps) return;
+          continue;
+        }
+        v1::StepRequest request;
+        request.set_session_id(slot.id);
+        request.set_dt(dt_of(slot.next));
+        request.set_step_index(slot.next);
+        v1::StepResponse response;
+        const grpc::Status s = stub->Step(context().get(), request, &response);
+        ++calls;
+        if (!s.ok() || response.replayed() || response.step_index() != slot.next + 1) {
+          const std::lock_guard<std::mutex> errors_lock(errors_mutex);
+          errors.push_back("thread " + std::to_string(t) + " session " + std::to_string(pair[turn % 2]) +
+                           " step " + std::to_string(slot.next) + ": " + text(s) +
+                           (response.replayed() ? " (replayed)" : ""));
+          stop = true;
+          return;
+        }
+        slot.last = std::move(response);
+        ++slot.next;
+      }
+    });
+  for (auto& th : threads) th.join();
+  for (const auto& e : errors) ADD_FAILURE() << e;
+  ASSERT_TRUE(errors.empty());
+  EXPECT_EQ(calls.load(), kSessions * static_cast<int>(kSteps));
+
+  Api api(daemon);
+  for (int s = 0; s < kSessions; ++s) {
+    SCOPED_TRACE("session " + std::to_string(s));
+    ASSERT_EQ(slots[s].next, kSteps);
+    Engine engine(wing_body("wing", kSmallWing), wind_of(s));
+    std::vector<vp::BodyLoads> want;
+    for (std::uint64_t k = 0; k < kSteps; ++k) want = engine.step(dt_of(k));
+    expect_bitwise(slots[s].last.loads(0), want[0], "last step");
+    v1::GetLoadsResponse full;
+    ASSERT_OK(api.loads(slots[s].id, true, true, &full));
+    EXPECT_EQ(full.step_index(), kSteps);
+    expect_state_bitwise(full, engine.state);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 9. The kite of KITE.md with its steering mode.
+
+TEST(Service, KiteSteeringMirrorsSideForce) {
+  Daemon daemon(kOneThread);
+  Api api(daemon);
+  const Vector3 wind = wind_at(10.0, 8.0);
+  std::array<double, 3> amplitudes = {0.5, -0.5, 0.0};
+  std::array<v1::BodyLoads, 3> loads;
+  for (int i = 0; i < 3; ++i) {
+    std::string id;
+    v1::SessionInfo info;
+    ASSERT_OK(api.create(create_request(kite_message(true)), &id, &info));
+    EXPECT_EQ(info.panels(), 18u * 18u + 18u);  // strips plus two tip caps of 9 panels
+    ASSERT_EQ(info.bodies_size(), 1);
+    EXPECT_EQ(info.bodies(0), "kite");
+    v1::SetStateRequest r;
+    r.set_session_id(id);
+    set(r.mutable_wind(), wind);
+    auto* b = r.add_bodies();
+    b->set_body("kite");
+    (*b->mutable_mode_amplitudes())["steering"] = amplitudes[i];
+    ASSERT_OK(api.set_state(r));
+    v1::StepResponse step;
+    for (std::uint64_t k = 0; k < 4; ++k) ASSERT_OK(api.step(id, 0.02, k, &step));
+    ASSERT_EQ(step.loads_size(), 1);
+    loads[i] = step.loads(0);
+    EXPECT_GT(loads[i].force().z(), 100.0) << "the kite lifts";
+  }
+  const double plus = loads[0].force().y(), minus = loads[1].force().y(), zero = loads[2].force().y();
+  const double lift = loads[2].force().z();
+  EXPECT_LT(plus * minus, 0.0) << "side force " << plus << " vs " << minus;
+  EXPECT_GT(std::abs(plus), 0.05 * lift) << "steering at 0.5 m gives a real side force";
+  EXPECT_NEAR(plus, -minus, 1e-6 * std::abs(plus)) << "mirror images";
+  EXPECT_NEAR(loads[0].force().z(), loads[1].force().z(), 1e-6 * lift);
+  EXPECT_NEAR(loads[0].force().x(), loads[1].force().x(), 1e-6 * lift);
+  EXPECT_LT(std::abs(zero), 1e-6 * lift) << "no steering, no side force";
+}
+
+}  // namespace
