@@ -32,6 +32,7 @@ if(VORTEXD_BUILD_SERVICE)
 endif()
 add_subdirectory(server)
 add_subdirectory(client)
+add_subdirectory(tether)
 
 if(VORTEXD_BUILD_TESTS)
   enable_testing()

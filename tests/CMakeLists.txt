@@ -1,5 +1,6 @@
 include(GoogleTest)
 add_subdirectory(panel)
+add_subdirectory(tether)
 if(VORTEXD_BUILD_SERVICE)
   add_subdirectory(session)
   add_subdirectory(service)
