@@ -1,5 +1,15 @@
-# client/: clients of the vortexd daemon. For now the README's example over the generated stubs.
+# client/: clients of the vortexd daemon: the C++ client library vortexd_client (vortexd::client)
+# and the README's example over the generated stubs.
 if(TARGET vortexd_proto)
+  add_library(vortexd_client src/client.cpp)
+  add_library(vortexd::client ALIAS vortexd_client)
+  target_include_directories(vortexd_client PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:include>)
+  target_link_libraries(vortexd_client PUBLIC vortexd::proto Eigen3::Eigen)
+  target_compile_features(vortexd_client PUBLIC cxx_std_20)
+  set_target_properties(vortexd_client PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
   add_executable(hello_vortexd examples/hello_vortexd.cpp)
   target_link_libraries(hello_vortexd PRIVATE vortexd::proto)
 endif()

@@ -1,0 +1,162 @@
+// vortexd::client: a C++ client library over the vortexd.v1 gRPC contract
+// (proto/vortexd/v1/vortexd.proto).
+//
+// Contract
+// - Units: SI throughout (m, s, kg, N, Pa, rad), as in the proto.
+// - Frames: as in the proto. The wind, every pose (position, attitude B -> W), velocity and
+//   angular velocity are in the world frame W; forces, moments and reference points in the
+//   loads are in W; mode amplitudes are per unit of the body's deformation modes (given in B).
+// - Every RPC carries a deadline of ClientOptions::deadline from the start of that attempt.
+// - Errors: every failed RPC throws vortexd::client::Error (a std::runtime_error) carrying the
+//   grpc::StatusCode and the server's message; what() is "<Rpc>: <CODE_NAME>: <message>", e.g.
+//   "Step: INVALID_ARGUMENT: dt = 0: must be > 0 and finite". Nothing else is thrown by the
+//   library except std::bad_alloc and std::logic_error for use of a moved-from/closed Session.
+// - Retries: a call failing with UNAVAILABLE is retried up to ClientOptions::retries more times,
+//   sleeping retry_backoff * 2^attempt between attempts, but only when that is safe:
+//     * CreateSession is NOT retried (not idempotent: a lost reply would leak a second session).
+//     * SaveState is NOT retried (each call creates a checkpoint, evicting the oldest).
+//     * Step is retried with the same step_index and dt: the server answers the stored result
+//       (replayed) instead of stepping twice.
+//     * SetState is retried (absolute values: idempotent).
+//     * RestoreState is retried only when discard == false.
+//     * GetLoads, ListSessions, ServerInfo, CloseSession are retried (read-only / idempotent;
+//       a NOT_FOUND on a retried CloseSession counts as success).
+//   After the last attempt the UNAVAILABLE Error is thrown.
+// - Thread-safety: a Client may be shared between threads; a Session must be used by one
+//   thread at a time.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <grpcpp/grpcpp.h>
+
+#include "vortexd/v1/vortexd.grpc.pb.h"
+
+namespace vortexd::client {
+
+/// A failed RPC: the status code and the server's message.
+class Error : public std::runtime_error {
+ public:
+  Error(std::string rpc, grpc::StatusCode code, std::string message);
+  grpc::StatusCode code() const noexcept { return code_; }
+  /// The server's (or gRPC's) error message, without the "<Rpc>: <CODE>: " prefix.
+  const std::string& message() const noexcept { return message_; }
+  /// The RPC name, e.g. "Step".
+  const std::string& rpc() const noexcept { return rpc_; }
+
+ private:
+  std::string rpc_;
+  grpc::StatusCode code_;
+  std::string message_;
+};
+
+/// "INVALID_ARGUMENT" etc.
+const char* status_code_name(grpc::StatusCode code);
+
+struct ClientOptions {
+  std::string address = "127.0.0.1:50051";
+  std::chrono::milliseconds deadline{30000};  ///< per attempt
+  int retries = 3;                            ///< extra attempts after UNAVAILABLE (where safe)
+  std::chrono::milliseconds retry_backoff{50};  ///< first wait; doubles each retry
+};
+
+/// Kinematic state of one body; unset fields keep the server's value. All in W (see header).
+struct BodyKinematics {
+  std::optional<Eigen::Vector3d> position;          ///< body origin, W, m
+  std::optional<Eigen::Vector3d> velocity;          ///< body origin, W, m/s
+  std::optional<Eigen::Vector3d> angular_velocity;  ///< W, rad/s
+  std::optional<Eigen::Quaterniond> attitude;       ///< B -> W
+  std::map<std::string, double> mode_amplitudes;    ///< by mode name; missing keep theirs
+};
+
+/// Loads on one body (pressure only).
+struct Loads {
+  std::string body;
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();            ///< N, W
+  Eigen::Vector3d moment = Eigen::Vector3d::Zero();           ///< N m, W, about reference_point
+  Eigen::Vector3d reference_point = Eigen::Vector3d::Zero();  ///< W, m
+  double dynamic_pressure = 0;                                ///< Pa
+  // Wind-axes coefficients (Cl/Cm/Cn: rolling, pitching, yawing moment) and Trefftz-plane ones.
+  double CL = 0, CD = 0, CY = 0, Cl = 0, Cm = 0, Cn = 0, CL_trefftz = 0, CDi_trefftz = 0;
+};
+
+struct StepResult {
+  double time = 0;               ///< s, after the step
+  std::uint64_t step_index = 0;  ///< after the step
+  std::vector<Loads> loads;      ///< per body
+  std::uint32_t iterations = 0;
+  double residual = 0;
+  bool converged = false;
+  double wall_time = 0;          ///< s, server-side
+  bool replayed = false;         ///< the server answered a retried step from its store
+};
+
+namespace detail {
+struct Connection;
+}
+
+/// One server-side session. Move-only; the destructor closes it (errors swallowed).
+class Session {
+ public:
+  Session(Session&&) noexcept;
+  Session& operator=(Session&&) noexcept;
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+  ~Session();
+
+  const std::string& id() const { return id_; }
+  /// Freestream velocity, W, m/s.
+  void set_wind(const Eigen::Vector3d& wind);
+  /// Throws Error(INVALID_ARGUMENT) for an unknown body, among others.
+  void set_body(const std::string& body, const BodyKinematics& kinematics);
+  /// Advances by dt (s) with the session's current step index; increments it on success
+  /// (a replayed answer counts as success).
+  StepResult step(double dt);
+  /// Current loads (GetLoads).
+  std::vector<Loads> loads();
+  /// SaveState: returns the checkpoint id. Not retried.
+  std::string save();
+  /// RestoreState; re-reads time and step index from the server's answer.
+  void restore(const std::string& checkpoint, bool discard = false);
+  /// Closes the session on the server (idempotent on this object). Throws on failure.
+  void close();
+
+  double time() const { return time_; }
+  std::uint64_t step_index() const { return step_index_; }
+  bool closed() const { return !conn_; }
+
+ private:
+  friend class Client;
+  Session(std::shared_ptr<detail::Connection> conn, const v1::SessionInfo& info);
+  detail::Connection& conn() const;
+
+  std::shared_ptr<detail::Connection> conn_;
+  std::string id_;
+  double time_ = 0;
+  std::uint64_t step_index_ = 0;
+};
+
+class Client {
+ public:
+  explicit Client(ClientOptions options = {});
+  std::shared_ptr<grpc::Channel> channel();
+  /// CreateSession. NOT retried (not idempotent).
+  Session create_session(const v1::CreateSessionRequest& request);
+  std::vector<v1::SessionInfo> list_sessions();
+  v1::ServerInfoResponse server_info();
+  const ClientOptions& options() const;
+
+ private:
+  std::shared_ptr<detail::Connection> conn_;
+};
+
+}  // namespace vortexd::client
