@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The project's main job (README.md): install, build, run. Until the daemon exists this is the
-# steady polar of the paper's validation wing (NACA 0012, span 6 m, chord 1 m, 32 x 40 panels,
+# The project's main job (README.md): install, build, run. Until the kite co-simulation exists
+# (issue 4) this is the steady polar of the paper's validation wing (NACA 0012, span 6 m, chord 1 m, 32 x 40 panels,
 # 30 m/s, 1.2 kg/m^3, alpha 0..10 deg) from vortexd-solve.
 set -euo pipefail
 cd "$(dirname "$0")/.."
