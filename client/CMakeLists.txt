@@ -13,3 +13,13 @@ if(TARGET vortexd_proto)
   add_executable(hello_vortexd examples/hello_vortexd.cpp)
   target_link_libraries(hello_vortexd PRIVATE vortexd::proto)
 endif()
+
+# Co-simulation master of the paper (adaptive step with rollback); needs no gRPC.
+add_library(vortexd_cosim src/master.cpp)
+add_library(vortexd::cosim ALIAS vortexd_cosim)
+target_include_directories(vortexd_cosim PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(vortexd_cosim PUBLIC Eigen3::Eigen)
+target_compile_features(vortexd_cosim PUBLIC cxx_std_20)
+set_target_properties(vortexd_cosim PROPERTIES POSITION_INDEPENDENT_CODE ON)

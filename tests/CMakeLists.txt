@@ -1,6 +1,7 @@
 include(GoogleTest)
 add_subdirectory(panel)
 add_subdirectory(tether)
+add_subdirectory(cosim)
 if(VORTEXD_BUILD_SERVICE)
   add_subdirectory(session)
   add_subdirectory(service)
