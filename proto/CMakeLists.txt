@@ -25,9 +25,10 @@ foreach(proto IN LISTS VORTEXD_PROTOS)
   list(APPEND _srcs ${_gen}/${stem}.pb.cc ${_gen}/${stem}.grpc.pb.cc)
 endforeach()
 
-add_library(vortexd_proto ${_srcs})
+add_library(vortexd_proto ${_srcs} status_code_name.cpp)
 add_library(vortexd::proto ALIAS vortexd_proto)
-target_include_directories(vortexd_proto PUBLIC $<BUILD_INTERFACE:${_gen}>)
+target_include_directories(vortexd_proto PUBLIC $<BUILD_INTERFACE:${_gen}>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(vortexd_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 # Generated code is not ours to lint.
 target_compile_options(vortexd_proto PRIVATE -w)

@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "convert.h"
+#include "vortexd/status_code_name.h"
 
 #ifndef VORTEXD_VERSION
 #define VORTEXD_VERSION "unknown"
@@ -24,29 +25,6 @@ using session::SessionError;
 /// Longer status messages are cut: they travel in HTTP/2 trailers, whose size is limited, and
 /// may quote client-chosen names.
 constexpr std::size_t kMaxStatusMessage = 2048;
-
-const char* code_name(grpc::StatusCode code) {
-  switch (code) {
-    case grpc::StatusCode::OK: return "OK";
-    case grpc::StatusCode::CANCELLED: return "CANCELLED";
-    case grpc::StatusCode::UNKNOWN: return "UNKNOWN";
-    case grpc::StatusCode::INVALID_ARGUMENT: return "INVALID_ARGUMENT";
-    case grpc::StatusCode::DEADLINE_EXCEEDED: return "DEADLINE_EXCEEDED";
-    case grpc::StatusCode::NOT_FOUND: return "NOT_FOUND";
-    case grpc::StatusCode::ALREADY_EXISTS: return "ALREADY_EXISTS";
-    case grpc::StatusCode::PERMISSION_DENIED: return "PERMISSION_DENIED";
-    case grpc::StatusCode::RESOURCE_EXHAUSTED: return "RESOURCE_EXHAUSTED";
-    case grpc::StatusCode::FAILED_PRECONDITION: return "FAILED_PRECONDITION";
-    case grpc::StatusCode::ABORTED: return "ABORTED";
-    case grpc::StatusCode::OUT_OF_RANGE: return "OUT_OF_RANGE";
-    case grpc::StatusCode::UNIMPLEMENTED: return "UNIMPLEMENTED";
-    case grpc::StatusCode::INTERNAL: return "INTERNAL";
-    case grpc::StatusCode::UNAVAILABLE: return "UNAVAILABLE";
-    case grpc::StatusCode::DATA_LOSS: return "DATA_LOSS";
-    case grpc::StatusCode::UNAUTHENTICATED: return "UNAUTHENTICATED";
-    default: return "UNKNOWN";
-  }
-}
 
 /// A value for a key=value log line: quoted, with quotes, backslashes and control characters
 /// escaped, cut to a sane length.
@@ -119,7 +97,7 @@ grpc::Status handle(const char* method, grpc::ServerContext* context, std::strin
       spdlog::debug("method={} session={} code=OK ms={:.3f} bytes={}", method, sid, ms, bytes);
     } else {
       spdlog::warn("method={} session={} code={} ms={:.3f} peer={} error={}", method, sid,
-                   code_name(status.error_code()), ms, context ? token(context->peer()) : std::string("-"),
+                   status_code_name(status.error_code()), ms, context ? token(context->peer()) : std::string("-"),
                    quoted(status.error_message()));
     }
   } catch (...) {

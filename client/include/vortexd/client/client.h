@@ -39,6 +39,7 @@
 #include <Eigen/Geometry>
 #include <grpcpp/grpcpp.h>
 
+#include "vortexd/status_code_name.h"
 #include "vortexd/v1/vortexd.grpc.pb.h"
 
 namespace vortexd::client {
@@ -60,7 +61,7 @@ class Error : public std::runtime_error {
 };
 
 /// "INVALID_ARGUMENT" etc.
-const char* status_code_name(grpc::StatusCode code);
+using vortexd::status_code_name;  // "INVALID_ARGUMENT" etc. (vortexd/status_code_name.h)
 
 struct ClientOptions {
   std::string address = "127.0.0.1:50051";
