@@ -62,6 +62,15 @@ void to_proto(const Eigen::Vector3d& v, v1::Vec3* out) {
 
 Eigen::Vector3d from_proto(const v1::Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
+/// Every call of a session carries its id in this metadata header, so that a router in front of
+/// several replicas sends it to the replica holding the session (deploy/README.md).
+constexpr const char* kSessionHeader = "x-vortexd-session";
+
+grpc::ClientContext* with_session(grpc::ClientContext* ctx, const std::string& session_id) {
+  ctx->AddMetadata(kSessionHeader, session_id);
+  return ctx;
+}
+
 Loads from_proto(const v1::BodyLoads& b) {
   Loads l;
   l.body = b.body();
@@ -140,7 +149,7 @@ void Session::close() {
   conn->call<v1::CloseSessionResponse>(
       "CloseSession", true,
       [&](grpc::ClientContext* ctx, v1::CloseSessionResponse* r) {
-        return conn->stub->CloseSession(ctx, req, r);
+        return conn->stub->CloseSession(with_session(ctx, id_), req, r);
       },
       grpc::StatusCode::NOT_FOUND);
 }
@@ -151,7 +160,7 @@ void Session::set_wind(const Eigen::Vector3d& wind) {
   req.set_session_id(id_);
   to_proto(wind, req.mutable_wind());
   auto r = c.call<v1::SetStateResponse>("SetState", true, [&](auto* ctx, auto* reply) {
-    return c.stub->SetState(ctx, req, reply);
+    return c.stub->SetState(with_session(ctx, id_), req, reply);
   });
   time_ = r.session().time_s();
 }
@@ -174,7 +183,7 @@ void Session::set_body(const std::string& body, const BodyKinematics& k) {
   }
   for (const auto& [name, a] : k.mode_amplitudes) (*b->mutable_mode_amplitudes())[name] = a;
   auto r = c.call<v1::SetStateResponse>("SetState", true, [&](auto* ctx, auto* reply) {
-    return c.stub->SetState(ctx, req, reply);
+    return c.stub->SetState(with_session(ctx, id_), req, reply);
   });
   time_ = r.session().time_s();
 }
@@ -186,7 +195,7 @@ StepResult Session::step(double dt) {
   req.set_dt(dt);
   req.set_step_index(step_index_);
   auto r = c.call<v1::StepResponse>("Step", true, [&](auto* ctx, auto* reply) {
-    return c.stub->Step(ctx, req, reply);
+    return c.stub->Step(with_session(ctx, id_), req, reply);
   });
   StepResult s;
   s.time = r.time_s();
@@ -207,7 +216,7 @@ std::vector<Loads> Session::loads() {
   v1::GetLoadsRequest req;
   req.set_session_id(id_);
   auto r = c.call<v1::GetLoadsResponse>("GetLoads", true, [&](auto* ctx, auto* reply) {
-    return c.stub->GetLoads(ctx, req, reply);
+    return c.stub->GetLoads(with_session(ctx, id_), req, reply);
   });
   return from_proto(r.loads());
 }
@@ -217,7 +226,7 @@ std::string Session::save() {
   v1::SaveStateRequest req;
   req.set_session_id(id_);
   auto r = c.call<v1::SaveStateResponse>("SaveState", false, [&](auto* ctx, auto* reply) {
-    return c.stub->SaveState(ctx, req, reply);
+    return c.stub->SaveState(with_session(ctx, id_), req, reply);
   });
   return r.checkpoint_id();
 }
@@ -229,7 +238,7 @@ void Session::restore(const std::string& checkpoint, bool discard) {
   req.set_checkpoint_id(checkpoint);
   req.set_discard(discard);
   auto r = c.call<v1::RestoreStateResponse>("RestoreState", !discard, [&](auto* ctx, auto* reply) {
-    return c.stub->RestoreState(ctx, req, reply);
+    return c.stub->RestoreState(with_session(ctx, id_), req, reply);
   });
   time_ = r.session().time_s();
   step_index_ = r.session().step_index();

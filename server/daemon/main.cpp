@@ -2,14 +2,20 @@
 // reflection) over persistent panel-method sessions.
 //
 // Lifecycle: parse flags (command line and optional --config file), block SIGTERM / SIGINT, bind
-// the listening port (port 0 picks a free one; it is printed and written to --port-file), serve;
-// on SIGTERM or SIGINT stop accepting calls, let calls in flight finish for up to 30 s (then they
-// are cancelled), exit 0. Exit 1 when the port cannot be bound or the port file written; bad
-// flags exit with CLI11's non-zero codes (--help and --version exit 0).
+// the listening port (port 0 picks a free one; it is printed and written to --port-file), start
+// the metrics endpoint (--metrics-listen), serve, and tell systemd READY=1 (systemd_notify.h; a
+// no-op without NOTIFY_SOCKET; WATCHDOG=1 every WATCHDOG_USEC / 2 while running). On SIGTERM or
+// SIGINT: STOPPING=1, health NOT_SERVING, stop accepting calls, let calls in flight finish for up
+// to --drain-timeout s (then they are cancelled), exit 0. Exit 1 when the port cannot be bound or
+// the port file written or the metrics address bound; bad flags exit with CLI11's non-zero codes
+// (--help and --version exit 0). Sessions live in memory only: they end with the process (a
+// durable store would be recovered here, before READY=1).
 #include <pthread.h>
 #include <signal.h>
 
+#include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -26,12 +32,12 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "metrics.h"
 #include "service.h"
+#include "systemd_notify.h"
 #include "vortexd/session/session.h"
 
 namespace {
-
-constexpr int kShutdownGraceSeconds = 30;
 
 struct Config {
   std::string listen = "127.0.0.1:50051";
@@ -41,6 +47,10 @@ struct Config {
   int threads = 64;
   vortexd::session::Limits limits;
   std::string log_level = "info";
+  int drain_timeout = 30;  ///< s
+  std::string replica_id;
+  std::string metrics_listen;
+  std::string metrics_port_file;
 };
 
 /// The listening address with its port replaced by the one actually bound (for port 0).
@@ -130,6 +140,30 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1024, 2147483647))
       ->type_name("BYTES");
+  app.add_option("--drain-timeout", c.drain_timeout,
+                 "On SIGTERM / SIGINT, seconds the calls in flight may take to finish before they "
+                 "are cancelled (keep systemd's TimeoutStopSec and Kubernetes' "
+                 "terminationGracePeriodSeconds above it)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 86400))
+      ->type_name("SECONDS");
+  app.add_option("--replica-id", c.replica_id,
+                 "Replica id behind a router: session ids become <replica-id>.<id> and the router "
+                 "sends every call of a session to the replica its id names (deploy/README.md); "
+                 "1..63 of [a-z0-9-]; empty = no prefix")
+      ->check([](const std::string& v) {
+        return v.empty() || vortexd::daemon::valid_replica_id(v)
+                   ? std::string()
+                   : std::string("must be 1..63 characters of [a-z0-9-], starting and ending with [a-z0-9]");
+      })
+      ->type_name("ID");
+  app.add_option("--metrics-listen", c.metrics_listen,
+                 "Serve Prometheus metrics over HTTP at http://ADDR/metrics (e.g. 127.0.0.1:9464; "
+                 "port 0 picks a free one); empty = off")
+      ->type_name("ADDR");
+  app.add_option("--metrics-port-file", c.metrics_port_file,
+                 "Write the bound metrics TCP port (decimal, one line) to this file")
+      ->type_name("PATH");
   app.add_option("--log-level", c.log_level, "Log level on stderr (key=value lines); debug logs every call")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
@@ -144,7 +178,25 @@ int main(int argc, char** argv) {
 
   try {
     vortexd::session::SessionManager sessions(c.limits);
-    vortexd::daemon::AerodynamicsService service(sessions);
+    const vortexd::daemon::SystemdNotifier systemd;
+    vortexd::daemon::Metrics metrics(vortexd::daemon::version(), c.replica_id,
+                                     [&sessions] { return static_cast<double>(sessions.size()); });
+    vortexd::daemon::AerodynamicsService service(sessions, {c.replica_id, &metrics});
+    std::unique_ptr<vortexd::daemon::MetricsServer> metrics_server;
+    if (!c.metrics_listen.empty()) {
+      try {
+        metrics_server = std::make_unique<vortexd::daemon::MetricsServer>(c.metrics_listen, metrics);
+      } catch (const std::exception& e) {
+        spdlog::error("event=metrics_listen_failed address={} error=\"{}\"", c.metrics_listen, e.what());
+        return 1;
+      }
+      if (!c.metrics_port_file.empty() && !write_port_file(c.metrics_port_file, metrics_server->port())) {
+        spdlog::error("event=port_file_failed path={} error=\"{}\"", c.metrics_port_file, std::strerror(errno));
+        return 1;
+      }
+      spdlog::info("event=metrics_listening address={} port={}", bound_address(c.metrics_listen, metrics_server->port()),
+                   metrics_server->port());
+    }
 
     grpc::EnableDefaultHealthCheckService(true);
     grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -188,22 +240,51 @@ int main(int argc, char** argv) {
     std::cout << "vortexd listening on " << address << " (port " << port << ")" << std::endl;
     spdlog::info(
         "event=listening version={} address={} port={} threads={} solver_threads={} max_sessions={} "
-        "max_panels={} max_wake_panels={} max_saved_states={} max_message_bytes={} log_level={}",
+        "max_panels={} max_wake_panels={} max_saved_states={} max_message_bytes={} log_level={} "
+        "drain_timeout_s={} replica={}",
         vortexd::daemon::version(), address, port, c.threads, c.limits.solver_threads,
         c.limits.max_sessions, c.limits.max_panels_per_session, c.limits.max_wake_panels,
-        c.limits.max_saved_states, c.limits.max_message_bytes, c.log_level);
+        c.limits.max_saved_states, c.limits.max_message_bytes, c.log_level, c.drain_timeout,
+        c.replica_id.empty() ? std::string("-") : c.replica_id);
+
+    // Serving: tell systemd (no-op without NOTIFY_SOCKET), then keep its watchdog fed.
+    if (systemd.enabled()) {
+      const bool sent = systemd.notify("READY=1\nSTATUS=serving on " + address);
+      spdlog::info("event=systemd_notify state=READY socket={} sent={}", systemd.socket_name(), sent);
+    }
+    std::mutex watchdog_mutex;
+    std::condition_variable watchdog_wake;
+    bool watchdog_stop = false;
+    std::thread watchdog;
+    if (systemd.enabled() && systemd.watchdog_interval().count() > 0) {
+      const auto period = systemd.watchdog_interval() / 2;
+      spdlog::info("event=watchdog interval_us={}", systemd.watchdog_interval().count());
+      watchdog = std::thread([&, period] {
+        std::unique_lock lock(watchdog_mutex);
+        do {
+          systemd.notify("WATCHDOG=1");
+        } while (!watchdog_wake.wait_for(lock, period, [&] { return watchdog_stop; }));
+      });
+    }
 
     std::thread stopper([&] {
       int sig = 0;
       while (sigwait(&stop_signals, &sig) != 0) {
       }
       spdlog::info("event=shutdown signal={} grace_s={} sessions={}", sig == SIGTERM ? "SIGTERM" : "SIGINT",
-                   kShutdownGraceSeconds, sessions.size());
+                   c.drain_timeout, sessions.size());
+      systemd.notify("STOPPING=1\nSTATUS=draining");
       if (health) health->SetServingStatus(false);
-      server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(kShutdownGraceSeconds));
+      server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(c.drain_timeout));
     });
     server->Wait();
     stopper.join();
+    {
+      const std::lock_guard lock(watchdog_mutex);
+      watchdog_stop = true;
+    }
+    watchdog_wake.notify_all();
+    if (watchdog.joinable()) watchdog.join();
     spdlog::info("event=stopped");
     return 0;
   } catch (const std::exception& e) {

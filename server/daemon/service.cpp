@@ -4,11 +4,13 @@
 #include <chrono>
 #include <exception>
 #include <mutex>
+#include <stdexcept>
 #include <string>
 
 #include <spdlog/spdlog.h>
 
 #include "convert.h"
+#include "metrics.h"
 #include "vortexd/status_code_name.h"
 
 #ifndef VORTEXD_VERSION
@@ -69,7 +71,7 @@ std::string cut(std::string message) {
 template <class Body>
 grpc::Status handle(const char* method, grpc::ServerContext* context, std::string session_id,
                     const google::protobuf::Message& response, const session::Limits& limits,
-                    Body&& body) noexcept {
+                    Metrics* metrics, Body&& body) noexcept {
   const auto start = std::chrono::steady_clock::now();
   grpc::Status status;
   std::size_t bytes = 0;
@@ -90,6 +92,11 @@ grpc::Status handle(const char* method, grpc::ServerContext* context, std::strin
     status = grpc::Status(grpc::StatusCode::INTERNAL, "internal error: unknown exception");
   }
   try {
+    if (metrics) metrics->record_call(method, status_code_name(status.error_code()));
+  } catch (...) {
+    // Counting must never turn an answer into a crash either.
+  }
+  try {
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     const std::string sid = session_id.empty() ? std::string("-") : token(session_id);
@@ -106,12 +113,53 @@ grpc::Status handle(const char* method, grpc::ServerContext* context, std::strin
   return status;
 }
 
-std::shared_ptr<session::Session> find(const session::SessionManager& sessions, const std::string& id) {
-  if (id.empty()) throw SessionError(Code::kInvalidArgument, "session_id is empty");
-  return sessions.get(id);
+}  // namespace
+
+bool valid_replica_id(const std::string& id) {
+  if (id.empty() || id.size() > 63 || id.front() == '-' || id.back() == '-') return false;
+  for (char c : id)
+    if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-')) return false;
+  return true;
 }
 
-}  // namespace
+AerodynamicsService::AerodynamicsService(session::SessionManager& sessions, ServiceOptions options)
+    : sessions_(sessions), options_(std::move(options)) {
+  if (!options_.replica_id.empty()) {
+    if (!valid_replica_id(options_.replica_id))
+      throw std::invalid_argument("replica id '" + options_.replica_id +
+                                  "' is not 1..63 characters of [a-z0-9-] starting and ending with [a-z0-9]");
+    prefix_ = options_.replica_id + ".";
+  }
+}
+
+std::string AerodynamicsService::external_id(const std::string& id) const { return prefix_ + id; }
+
+std::string AerodynamicsService::internal_id(const std::string& id) const {
+  if (id.empty()) throw SessionError(Code::kInvalidArgument, "session_id is empty");
+  if (prefix_.empty()) return id;
+  if (id.compare(0, prefix_.size(), prefix_) != 0) {
+    const auto dot = id.find('.');
+    const std::string owner = dot == std::string::npos ? std::string("none") : "'" + id.substr(0, dot) + "'";
+    throw SessionError(Code::kNotFound, "session '" + id + "' is not held by this replica ('" + options_.replica_id +
+                                            "'; the id names replica " + owner +
+                                            "): send every call of a session to its replica (router header "
+                                            "x-vortexd-session = the session id)");
+  }
+  return id.substr(prefix_.size());
+}
+
+std::shared_ptr<session::Session> AerodynamicsService::find(const std::string& id) const {
+  const std::string internal = internal_id(id);
+  if (prefix_.empty()) return sessions_.get(internal);
+  try {
+    return sessions_.get(internal);
+  } catch (const SessionError& e) {
+    if (e.code() != Code::kNotFound) throw;
+    throw SessionError(Code::kNotFound, "unknown session '" + id + "' on replica '" + options_.replica_id +
+                                            "' (closed, or lost when the replica restarted: sessions live in "
+                                            "memory only)");
+  }
+}
 
 const char* version() { return VORTEXD_VERSION; }
 
@@ -134,42 +182,53 @@ grpc::StatusCode status_code(Code code, const grpc::ServerContext* context) {
 grpc::Status AerodynamicsService::CreateSession(grpc::ServerContext* context,
                                                 const v1::CreateSessionRequest* request,
                                                 v1::CreateSessionResponse* response) {
-  return handle("CreateSession", context, "", *response, sessions_.limits(), [&](std::string& sid) {
+  return handle("CreateSession", context, "", *response, sessions_.limits(), options_.metrics, [&](std::string& sid) {
     session::SessionSetup setup = to_setup(*request, sessions_.limits());
     const auto s = sessions_.create(std::move(setup));
-    sid = s->id();
+    sid = external_id(s->id());
     std::lock_guard lock(s->mutex());
     to_proto(s->info(), response->mutable_session());
+    response->mutable_session()->set_session_id(sid);
   });
 }
 
 grpc::Status AerodynamicsService::SetState(grpc::ServerContext* context, const v1::SetStateRequest* request,
                                            v1::SetStateResponse* response) {
-  return handle("SetState", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
-    const auto s = find(sessions_, request->session_id());
+  return handle("SetState", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const auto s = find(request->session_id());
     const session::StateUpdate update = to_update(*request);
     std::lock_guard lock(s->mutex());
     s->set_state(update);
     to_proto(s->info(), response->mutable_session());
+    response->mutable_session()->set_session_id(request->session_id());
   });
 }
 
 grpc::Status AerodynamicsService::Step(grpc::ServerContext* context, const v1::StepRequest* request,
                                        v1::StepResponse* response) {
-  return handle("Step", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
-    const auto s = find(sessions_, request->session_id());
+  return handle("Step", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const auto s = find(request->session_id());
     const auto points = to_moment_points(request->moment_points(), "moment_points");
     std::lock_guard lock(s->mutex());
+    const auto start = std::chrono::steady_clock::now();
     const session::StepResult result =
         s->step(request->dt(), request->step_index(), points, [context] { return context->IsCancelled(); });
+    if (options_.metrics) {
+      if (result.replayed)
+        options_.metrics->record_replay();
+      else
+        options_.metrics->record_step(
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+            result.summary.iterations);
+    }
     to_proto(result, response);
   });
 }
 
 grpc::Status AerodynamicsService::GetLoads(grpc::ServerContext* context, const v1::GetLoadsRequest* request,
                                            v1::GetLoadsResponse* response) {
-  return handle("GetLoads", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
-    const auto s = find(sessions_, request->session_id());
+  return handle("GetLoads", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const auto s = find(request->session_id());
     const auto points = to_moment_points(request->moment_points(), "moment_points");
     std::lock_guard lock(s->mutex());
     to_proto(s->loads(points), response);
@@ -187,8 +246,8 @@ grpc::Status AerodynamicsService::GetLoads(grpc::ServerContext* context, const v
 
 grpc::Status AerodynamicsService::SaveState(grpc::ServerContext* context, const v1::SaveStateRequest* request,
                                             v1::SaveStateResponse* response) {
-  return handle("SaveState", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
-    const auto s = find(sessions_, request->session_id());
+  return handle("SaveState", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const auto s = find(request->session_id());
     std::lock_guard lock(s->mutex());
     response->set_checkpoint_id(s->save());
     const session::Info info = s->info();
@@ -201,36 +260,42 @@ grpc::Status AerodynamicsService::SaveState(grpc::ServerContext* context, const 
 grpc::Status AerodynamicsService::RestoreState(grpc::ServerContext* context,
                                                const v1::RestoreStateRequest* request,
                                                v1::RestoreStateResponse* response) {
-  return handle("RestoreState", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
-    const auto s = find(sessions_, request->session_id());
+  return handle("RestoreState", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const auto s = find(request->session_id());
     if (request->checkpoint_id().empty())
       throw SessionError(Code::kInvalidArgument, "checkpoint_id is empty");
     std::lock_guard lock(s->mutex());
     s->restore(request->checkpoint_id(), request->discard());
     to_proto(s->info(), response->mutable_session());
+    response->mutable_session()->set_session_id(request->session_id());
   });
 }
 
 grpc::Status AerodynamicsService::CloseSession(grpc::ServerContext* context,
                                                const v1::CloseSessionRequest* request,
                                                v1::CloseSessionResponse* response) {
-  return handle("CloseSession", context, request->session_id(), *response, sessions_.limits(), [&](std::string&) {
+  return handle("CloseSession", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
     if (request->session_id().empty()) throw SessionError(Code::kInvalidArgument, "session_id is empty");
-    sessions_.close(request->session_id());
+    if (!prefix_.empty()) find(request->session_id());  // the NOT_FOUND messages naming the replica
+    sessions_.close(internal_id(request->session_id()));
   });
 }
 
 grpc::Status AerodynamicsService::ListSessions(grpc::ServerContext* context,
                                                const v1::ListSessionsRequest* request,
                                                v1::ListSessionsResponse* response) {
-  return handle("ListSessions", context, "", *response, sessions_.limits(), [&](std::string&) {
-    for (const auto& s : sessions_.list()) to_proto(s->published(), response->add_sessions());
+  return handle("ListSessions", context, "", *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    for (const auto& s : sessions_.list()) {
+      auto* info = response->add_sessions();
+      to_proto(s->published(), info);
+      info->set_session_id(external_id(info->session_id()));
+    }
   });
 }
 
 grpc::Status AerodynamicsService::ServerInfo(grpc::ServerContext* context, const v1::ServerInfoRequest* request,
                                              v1::ServerInfoResponse* response) {
-  return handle("ServerInfo", context, "", *response, sessions_.limits(), [&](std::string&) {
+  return handle("ServerInfo", context, "", *response, sessions_.limits(), options_.metrics, [&](std::string&) {
     const session::Limits& l = sessions_.limits();
     auto u32 = [](int v) { return static_cast<std::uint32_t>(std::max(v, 0)); };
     response->set_version(version());

@@ -12,7 +12,17 @@
 //   RESOURCE_EXHAUSTED with a message saying so, rather than a transport error.
 // - Logging (spdlog): every call at debug, every error at warn, in key=value form
 //   ("method=Step session=s-1 code=OK ms=12.5").
+// - Replica id (ServiceOptions::replica_id, the daemon's --replica-id): when set, every session
+//   id this service hands out is "<replica_id>.<id of the session layer>" and every incoming id
+//   must carry that prefix. An id with another prefix is NOT_FOUND naming both replicas (a
+//   routing error); an unknown id with our prefix is NOT_FOUND saying that sessions live in
+//   memory only (lost when the replica restarts). A router sends every call of a session to the
+//   replica named by the prefix (deploy/README.md). Empty (default): ids are passed through.
+// - Metrics (ServiceOptions::metrics, may be null): every call is counted by method and gRPC
+//   code where its status is final (handle()); Step records its wall time and iterations.
 #pragma once
+
+#include <string>
 
 #include <grpcpp/grpcpp.h>
 
@@ -28,9 +38,20 @@ const char* version();
 /// null) has a deadline that has passed, CANCELLED otherwise.
 grpc::StatusCode status_code(session::Code code, const grpc::ServerContext* context);
 
+class Metrics;
+
+/// A DNS-label-like replica id: 1..63 of [a-z0-9-], starting and ending with [a-z0-9].
+bool valid_replica_id(const std::string& id);
+
+struct ServiceOptions {
+  std::string replica_id;     ///< "" = no session id prefix; else valid_replica_id()
+  Metrics* metrics = nullptr;  ///< not owned; outlives the service
+};
+
 class AerodynamicsService final : public vortexd::v1::Aerodynamics::Service {
  public:
-  explicit AerodynamicsService(session::SessionManager& sessions) : sessions_(sessions) {}
+  /// Throws std::invalid_argument for an invalid options.replica_id.
+  explicit AerodynamicsService(session::SessionManager& sessions, ServiceOptions options = {});
 
   grpc::Status CreateSession(grpc::ServerContext* context, const v1::CreateSessionRequest* request,
                              v1::CreateSessionResponse* response) override;
@@ -52,7 +73,16 @@ class AerodynamicsService final : public vortexd::v1::Aerodynamics::Service {
                           v1::ServerInfoResponse* response) override;
 
  private:
+  /// The id clients see for a session-layer id.
+  std::string external_id(const std::string& id) const;
+  /// The session-layer id of a client's id (see the header comment for the errors).
+  std::string internal_id(const std::string& id) const;
+  /// The session of a client's id.
+  std::shared_ptr<session::Session> find(const std::string& id) const;
+
   session::SessionManager& sessions_;
+  ServiceOptions options_;
+  std::string prefix_;  ///< replica_id + "." or ""
 };
 
 }  // namespace vortexd::daemon

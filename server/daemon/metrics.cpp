@@ -1,0 +1,234 @@
+#include "metrics.h"
+
+#include <netdb.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <charconv>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+
+namespace vortexd::daemon {
+
+namespace {
+
+std::string escape_label(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '\\') out += "\\\\";
+    else if (c == '"') out += "\\\"";
+    else if (c == '\n') out += "\\n";
+    else out += c;
+  }
+  return out;
+}
+
+std::string number(double v) {
+  if (std::isinf(v)) return v > 0 ? "+Inf" : "-Inf";
+  if (std::isnan(v)) return "NaN";
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest text that reads back as v
+  return std::string(buf, r.ptr);
+}
+
+void header(std::string& out, const std::string& name, const char* type, const std::string& help) {
+  out += "# HELP " + name + " " + help + "\n# TYPE " + name + " " + type + "\n";
+}
+
+}  // namespace
+
+Metrics::Metrics(std::string version, std::string replica, std::function<double()> sessions_open)
+    : version_(std::move(version)), replica_(std::move(replica)), sessions_open_(std::move(sessions_open)) {
+  step_seconds_.counts.assign(step_seconds_buckets().size() + 1, 0);
+  iterations_.counts.assign(iteration_buckets().size() + 1, 0);
+}
+
+const std::vector<double>& Metrics::step_seconds_buckets() {
+  static const std::vector<double> b = {0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1,
+                                        0.25,  0.5,    1,     2.5,  5,     10,   30};
+  return b;
+}
+
+const std::vector<double>& Metrics::iteration_buckets() {
+  static const std::vector<double> b = {0, 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 5000, 20000};
+  return b;
+}
+
+void Metrics::observe(Histogram& h, const std::vector<double>& bounds, double value) {
+  const auto it = std::lower_bound(bounds.begin(), bounds.end(), value);  // first le >= value
+  ++h.counts[static_cast<std::size_t>(it - bounds.begin())];
+  ++h.count;
+  h.sum += value;
+}
+
+void Metrics::record_call(const std::string& method, const std::string& code) {
+  const std::lock_guard lock(mutex_);
+  ++rpcs_[{method, code}];
+  if (code != "OK") ++errors_[code];
+}
+
+void Metrics::record_step(double seconds, int iterations) {
+  const std::lock_guard lock(mutex_);
+  ++steps_;
+  observe(step_seconds_, step_seconds_buckets(), seconds);
+  observe(iterations_, iteration_buckets(), static_cast<double>(iterations));
+}
+
+void Metrics::record_replay() {
+  const std::lock_guard lock(mutex_);
+  ++replays_;
+}
+
+void Metrics::render_histogram(std::string& out, const std::string& name, const std::string& help,
+                               const Histogram& h, const std::vector<double>& bounds) {
+  header(out, name, "histogram", help);
+  std::uint64_t cumulative = 0;
+  for (std::size_t i = 0; i <= bounds.size(); ++i) {
+    cumulative += h.counts[i];
+    const std::string le = i < bounds.size() ? number(bounds[i]) : std::string("+Inf");
+    out += name + "_bucket{le=\"" + le + "\"} " + std::to_string(cumulative) + "\n";
+  }
+  out += name + "_sum " + number(h.sum) + "\n";
+  out += name + "_count " + std::to_string(h.count) + "\n";
+}
+
+std::string Metrics::render() const {
+  const double sessions = sessions_open_ ? sessions_open_() : 0.0;
+  std::string out;
+  header(out, "vortexd_build_info", "gauge", "Version and replica id of this daemon (always 1).");
+  out += "vortexd_build_info{version=\"" + escape_label(version_) + "\",replica=\"" + escape_label(replica_) +
+         "\"} 1\n";
+  header(out, "vortexd_sessions_open", "gauge", "Open sessions.");
+  out += "vortexd_sessions_open " + number(sessions) + "\n";
+
+  const std::lock_guard lock(mutex_);
+  header(out, "vortexd_rpcs_total", "counter", "Finished vortexd.v1.Aerodynamics calls by method and gRPC code.");
+  for (const auto& [key, n] : rpcs_)
+    out += "vortexd_rpcs_total{method=\"" + escape_label(key.first) + "\",code=\"" + escape_label(key.second) +
+           "\"} " + std::to_string(n) + "\n";
+  header(out, "vortexd_rpc_errors_total", "counter", "Calls that did not end OK, by gRPC code.");
+  for (const auto& [code, n] : errors_)
+    out += "vortexd_rpc_errors_total{code=\"" + escape_label(code) + "\"} " + std::to_string(n) + "\n";
+  header(out, "vortexd_steps_total", "counter", "Computed steps.");
+  out += "vortexd_steps_total " + std::to_string(steps_) + "\n";
+  header(out, "vortexd_step_replays_total", "counter", "Step calls answered from the stored result (retries).");
+  out += "vortexd_step_replays_total " + std::to_string(replays_) + "\n";
+  render_histogram(out, "vortexd_step_duration_seconds", "Wall time of a computed step, seconds.", step_seconds_,
+                   step_seconds_buckets());
+  render_histogram(out, "vortexd_solver_iterations", "Linear solver (BiCGSTAB) iterations of a computed step.",
+                   iterations_, iteration_buckets());
+  return out;
+}
+
+MetricsServer::MetricsServer(const std::string& address, const Metrics& metrics) : metrics_(metrics) {
+  const auto colon = address.rfind(':');
+  if (colon == std::string::npos || colon + 1 >= address.size())
+    throw std::runtime_error("metrics address '" + address + "' is not host:port");
+  std::string host = address.substr(0, colon);
+  const std::string port = address.substr(colon + 1);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_STREAM;
+  hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
+  addrinfo* found = nullptr;
+  if (const int rc = getaddrinfo(host.empty() ? nullptr : host.c_str(), port.c_str(), &hints, &found); rc != 0)
+    throw std::runtime_error("metrics address '" + address + "': " + gai_strerror(rc));
+  std::string error = "no address";
+  for (addrinfo* a = found; a && fd_ < 0; a = a->ai_next) {
+    const int fd = socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC, a->ai_protocol);
+    if (fd < 0) continue;
+    const int one = 1;
+    setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    if (bind(fd, a->ai_addr, a->ai_addrlen) == 0 && listen(fd, 16) == 0) {
+      fd_ = fd;
+    } else {
+      error = std::strerror(errno);
+      close(fd);
+    }
+  }
+  freeaddrinfo(found);
+  if (fd_ < 0) throw std::runtime_error("cannot listen on metrics address '" + address + "': " + error);
+  sockaddr_storage bound{};
+  socklen_t length = sizeof bound;
+  getsockname(fd_, reinterpret_cast<sockaddr*>(&bound), &length);
+  port_ = bound.ss_family == AF_INET6 ? ntohs(reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port)
+                                      : ntohs(reinterpret_cast<sockaddr_in*>(&bound)->sin_port);
+  thread_ = std::thread([this] { serve(); });
+}
+
+MetricsServer::~MetricsServer() {
+  stopping_ = true;
+  shutdown(fd_, SHUT_RDWR);  // ends a blocking accept()
+  if (thread_.joinable()) thread_.join();
+  close(fd_);
+}
+
+void MetricsServer::serve() {
+  while (!stopping_) {
+    const int fd = accept4(fd_, nullptr, nullptr, SOCK_CLOEXEC);
+    if (fd < 0) {
+      if (stopping_) break;
+      if (errno == EINTR || errno == ECONNABORTED) continue;
+      if (errno == EINVAL) break;  // the socket was shut down
+      usleep(10000);               // EMFILE and friends: do not spin
+      continue;
+    }
+    answer(fd);
+    close(fd);
+  }
+}
+
+void MetricsServer::answer(int fd) const {
+  timeval timeout{2, 0};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+  setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &timeout, sizeof timeout);
+  std::string request;
+  char buf[2048];
+  while (request.find("\r\n\r\n") == std::string::npos && request.find("\n\n") == std::string::npos &&
+         request.size() < 16384) {
+    const ssize_t n = recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) break;
+    request.append(buf, static_cast<std::size_t>(n));
+  }
+  const auto line_end = request.find_first_of("\r\n");
+  const std::string line = request.substr(0, line_end);
+  const auto sp1 = line.find(' ');
+  const auto sp2 = sp1 == std::string::npos ? std::string::npos : line.find(' ', sp1 + 1);
+  const std::string method = line.substr(0, sp1);
+  std::string path = sp1 == std::string::npos ? "" : line.substr(sp1 + 1, sp2 - sp1 - 1);
+  if (const auto q = path.find('?'); q != std::string::npos) path.resize(q);
+
+  std::string status = "200 OK", type = "text/plain; version=0.0.4; charset=utf-8", body;
+  if (method != "GET" && method != "HEAD") {
+    status = "405 Method Not Allowed";
+    type = "text/plain";
+    body = "only GET\n";
+  } else if (path == "/metrics") {
+    body = metrics_.render();
+  } else if (path == "/") {
+    type = "text/plain";
+    body = "vortexd: metrics at /metrics\n";
+  } else {
+    status = "404 Not Found";
+    type = "text/plain";
+    body = "not found; metrics at /metrics\n";
+  }
+  std::string reply = "HTTP/1.1 " + status + "\r\nContent-Type: " + type +
+                      "\r\nContent-Length: " + std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n";
+  if (method != "HEAD") reply += body;
+  std::size_t off = 0;
+  while (off < reply.size()) {
+    const ssize_t n = send(fd, reply.data() + off, reply.size() - off, MSG_NOSIGNAL);
+    if (n <= 0) break;
+    off += static_cast<std::size_t>(n);
+  }
+}
+
+}  // namespace vortexd::daemon
