@@ -9,6 +9,8 @@ packages=(
   libgrpc++-dev libgrpc-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   libsundials-dev libcli11-dev libspdlog-dev nlohmann-json3-dev
   python3-grpcio python3-protobuf python3-numpy python3-matplotlib python3-pytest
+  nginx python3-yaml systemd
+  python3-scipy python3-pip python3-setuptools python3-wheel util-linux
 )
 
 missing=()

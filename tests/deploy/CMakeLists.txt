@@ -1,0 +1,21 @@
+# Deploy tests (deploy/README.md): the systemd unit, the container image, the Kubernetes
+# manifests, the nginx router with three real replicas, metrics and the health probe. Python
+# tests run with Debian's /usr/bin/python3 (python3-grpcio, python3-yaml), not a pyenv one.
+set(_py /usr/bin/python3)
+set(_here ${CMAKE_CURRENT_SOURCE_DIR})
+set(_deploy ${PROJECT_SOURCE_DIR}/deploy)
+find_program(VORTEXD_NGINX nginx PATHS /usr/sbin /usr/local/sbin)
+find_program(VORTEXD_SYSTEMD_ANALYZE systemd-analyze)
+find_program(VORTEXD_KUBECTL kubectl)
+
+if(TARGET vortexd AND TARGET vortexd-health)
+  add_test(NAME Deploy.MultiReplica
+           COMMAND ${_py} ${_here}/test_multi_replica.py --vortexd $<TARGET_FILE:vortexd> --nginx ${VORTEXD_NGINX}
+                   --sessions 30 --steps 3)
+  add_test(NAME Deploy.SystemdNotify
+           COMMAND ${_py} ${_here}/test_systemd_notify.py --vortexd $<TARGET_FILE:vortexd>
+                   --health $<TARGET_FILE:vortexd-health>)
+  add_test(NAME Deploy.MetricsAndHealthProbe
+           COMMAND ${_py} ${_here}/test_metrics.py --vortexd $<TARGET_FILE:vortexd> --health $<TARGET_FILE:vortexd-health>)
+  set_tests_properties(Deploy.MultiReplica Deploy.SystemdNotify Deploy.MetricsAndHealthProbe PROPERTIES TIMEOUT 60)
+endif()
