@@ -19,3 +19,10 @@ if(TARGET vortexd AND TARGET vortexd-health)
            COMMAND ${_py} ${_here}/test_metrics.py --vortexd $<TARGET_FILE:vortexd> --health $<TARGET_FILE:vortexd-health>)
   set_tests_properties(Deploy.MultiReplica Deploy.SystemdNotify Deploy.MetricsAndHealthProbe PROPERTIES TIMEOUT 60)
 endif()
+
+if(TARGET vortexd AND TARGET vortexd-health)
+  add_test(NAME Deploy.SystemdUnit
+           COMMAND ${_py} ${_here}/test_systemd_unit.py --vortexd $<TARGET_FILE:vortexd>
+                   --health $<TARGET_FILE:vortexd-health> --systemd-analyze ${VORTEXD_SYSTEMD_ANALYZE})
+  set_tests_properties(Deploy.SystemdUnit PROPERTIES TIMEOUT 60)
+endif()
