@@ -1,0 +1,198 @@
+"""The Pythonic API against the real daemon: sessions, numpy in and out, fields, wakes,
+checkpoints, context managers."""
+import math
+
+import numpy as np
+import pytest
+
+import vortexd
+from conftest import small_wing
+
+WIND = [30.0 * math.cos(math.radians(5)), 0.0, 30.0 * math.sin(math.radians(5))]
+
+
+def test_server_info(client):
+    info = client.server_info()
+    assert info.api == "vortexd.v1"
+    assert info.max_sessions == 8 and info.max_saved_states == 4  # the fixture's flags
+
+
+def test_steps_advance_clock_and_index_and_give_lift(client):
+    with client.create_session([small_wing()], density=1.2, label="api") as s:
+        assert (s.time, s.step_index) == (0.0, 0)
+        s.set_wind(np.array(WIND))
+        r1 = s.step(0.01)
+        r2 = s.step(0.02)
+        assert r2.step_index == 2 == s.step_index
+        assert r2.time == pytest.approx(0.03, abs=1e-15) and s.time == r2.time
+        load = r2.load("wing")
+        assert load.body == "wing" and load.force.shape == (3,) and load.force.dtype == np.float64
+        assert load.force[2] > 100.0, "lift is up (z) for wind from below"
+        assert 0.2 < load.cl < 0.5 and load.cl == load.coefficients.cl
+        assert not r2.replayed and r2.summary.converged and r2.summary.iterations > 0
+        with pytest.raises(ValueError):
+            load.force[0] = 1.0  # frozen result
+        assert r1.load("wing").force[2] != load.force[2]
+        with pytest.raises(KeyError):
+            r2.load("nope")
+
+
+def test_context_manager_closes_the_session(client):
+    with client.create_session([small_wing()]) as s:
+        sid = s.id
+        assert sid in [i.session_id for i in client.list_sessions()]
+    assert s.closed
+    assert sid not in [i.session_id for i in client.list_sessions()]
+    with pytest.raises(RuntimeError):
+        s.step(0.01)
+
+
+def test_context_manager_closes_on_exception_and_keeps_it(client):
+    with pytest.raises(ZeroDivisionError):
+        with client.create_session([small_wing()]) as s:
+            sid = s.id
+            1 / 0
+    assert sid not in [i.session_id for i in client.list_sessions()]
+
+
+def test_attach_and_list(client, daemon):
+    with client.create_session([small_wing()], label="attach-me") as s:
+        s.set_wind(WIND)
+        s.step(0.01)
+        with vortexd.Client(daemon.address) as other:
+            t = other.attach(s.id)
+            assert t.step_index == 1 and t.info.label == "attach-me"
+            assert t.info.bodies == ("wing",) and t.info.panels == s.info.panels > 0
+            t.step(0.01)  # steps the same session
+            t.step(0.01)
+        with pytest.raises(vortexd.Aborted):
+            s.step(0.01)  # our index is two behind: ABORTED, as the contract says
+    with pytest.raises(vortexd.NotFound):
+        client.attach("no-such-session")
+
+
+def test_panel_fields_and_wake_as_numpy(client):
+    with client.create_session([small_wing()], density=1.2,
+                               wake=vortexd.WakeOptions(mode="prescribed")) as s:
+        s.set_wind(WIND)
+        for _ in range(4):
+            s.step(0.01)
+        snap = s.get_loads(panel_fields=True, wake_geometry=True)
+        assert snap.step_index == 4 and snap.time == s.time
+        f = snap.fields["wing"]
+        p = s.info.panels
+        assert f.corners.shape == (p, 4) and f.corners.dtype == np.int32 and f.panels == p
+        assert f.cp.shape == f.pressure.shape == f.doublet.shape == f.source.shape == (p,)
+        assert f.velocity.shape == (p, 3) and f.nodes.shape[1] == 3
+        assert f.corners.max() < f.nodes.shape[0] and f.corners.min() >= -1
+        # p - p_inf = q cp with q of the freestream at rest: consistent fields
+        q = 0.5 * 1.2 * 30.0 ** 2
+        np.testing.assert_allclose(f.pressure, q * f.cp, rtol=1e-9, atol=1e-9)
+        # integrating -p n dA over the panels gives the reported force (lift, z)
+        nodes = f.nodes
+        force = np.zeros(3)
+        for c, pr in zip(f.corners, f.pressure):
+            pts = nodes[c[c >= 0]]
+            area_vec = 0.5 * sum(np.cross(pts[i], pts[(i + 1) % len(pts)]) for i in range(len(pts)))
+            force -= pr * area_vec
+        np.testing.assert_allclose(force, snap.load("wing").force, rtol=2e-2, atol=5.0)
+        w = snap.wakes["wing"]
+        assert w.rows >= 1 and w.nodes.shape == (w.rows + 1, w.slots, 3)
+        assert w.strength.shape == (w.rows, w.segment_slots.shape[0])
+        assert w.segment_slots.max() < w.slots
+        # the wake trails downwind of the trailing edge (x > chord) and the newest row is at the TE
+        assert w.nodes[-1, :, 0].min() > w.nodes[0, :, 0].max()
+        assert abs(w.nodes[0, :, 0].mean() - 1.0) < 0.2
+        # without the flags: empty dicts
+        plain = s.get_loads()
+        assert plain.fields == {} and plain.wakes == {}
+        assert np.array_equal(plain.load("wing").force, snap.load("wing").force)
+
+
+def test_save_restore_is_bit_identical(client):
+    with client.create_session([small_wing()], density=1.2) as s:
+        s.set_wind(WIND)
+        s.step(0.01)
+        cp = s.save()
+        assert (cp.step_index, cp.saved_states) == (1, 1) and cp.time == s.time
+        first = [s.step(0.01).load("wing").force.copy() for _ in range(3)]
+        s.set_body("wing", velocity=[0.0, 0.0, 2.0])  # a different branch
+        s.step(0.01)
+        info = s.restore(cp)
+        assert info.step_index == 1 == s.step_index and s.time == cp.time
+        s.set_body("wing", velocity=[0.0, 0.0, 0.0])
+        again = [s.step(0.01).load("wing").force.copy() for _ in range(3)]
+        for a, b in zip(first, again):
+            assert a.tobytes() == b.tobytes()
+        s.restore(cp, discard=True)
+        with pytest.raises(vortexd.NotFound, match="checkpoint"):
+            s.restore(cp)
+
+
+def test_body_state_inputs(client):
+    with client.create_session([small_wing()], density=1.2) as s:
+        s.set_wind(WIND)
+        s.set_body("wing", vortexd.BodyState(position=(1.0, 2.0, 3.0),
+                                             attitude=np.array([1.0, 0.0, 0.0, 0.0])))
+        r = s.step(0.01, moment_points={"wing": [1.0, 2.0, 3.0]})
+        assert np.array_equal(r.load("wing").reference_point, [1.0, 2.0, 3.0])
+        with pytest.raises(ValueError, match="position"):
+            s.set_body("wing", position=[1.0, 2.0])
+        with pytest.raises(ValueError, match="attitude"):
+            s.set_body("wing", attitude=[1.0, 0.0, 0.0])
+        with pytest.raises(ValueError, match="wind"):
+            s.set_wind([[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]])
+
+
+def test_deformation_modes_and_node_positions(client):
+    surf = vortexd.wing(naca="0012", span=6.0, root_chord=1.0, airfoil_panels=16,
+                        spanwise_panels=8)
+    with client.create_session([vortexd.body("kite", [surf], modes={"steer": 0.1})],
+                               density=1.2) as s:
+        s.set_wind(WIND)
+        base = s.step(0.01).load("kite")
+        snap = s.get_loads(panel_fields=True)
+        nodes_w = snap.fields["kite"].nodes.copy()  # W = B (body at the origin, unrotated)
+    with client.create_session([vortexd.body("kite", [surf], modes={"steer": 0.1})],
+                               density=1.2) as s:
+        s.set_wind(WIND)
+        s.set_body("kite", mode_amplitudes={"steer": 1.0})
+        steered = s.step(0.01).load("kite")
+        assert steered.force[1] != base.force[1]
+    with client.create_session([vortexd.body("kite", [surf])], density=1.2) as s:
+        s.set_wind(WIND)
+        s.set_body("kite", node_positions=nodes_w)  # the same nodes: the same loads
+        same = s.step(0.01).load("kite")
+        assert same.force.tobytes() == base.force.tobytes()
+
+
+def test_mesh_builder_round_trips_geometry(client):
+    # a closed box (non-lifting): 8 nodes, 6 quads with outward normals, as the proto asks
+    n = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+                  [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], dtype=float)
+    quads = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4],
+                      [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]])
+    box = vortexd.body("box", [vortexd.mesh(n, quads)], reference=vortexd.Reference(area=1.0))
+    with client.create_session([box]) as s:
+        s.set_wind([10.0, 0.0, 0.0])
+        s.step(0.01)
+        f = s.get_loads(panel_fields=True).fields["box"]
+        assert np.array_equal(f.nodes, n) and np.array_equal(f.corners, quads)
+    with pytest.raises(ValueError, match="corners"):
+        vortexd.mesh(n, quads[:, :2])
+
+
+def test_builder_rejects_unknown_enum_names():
+    with pytest.raises(ValueError, match="spacing"):
+        vortexd.wing(naca="0012", span=1, root_chord=1, spacing="log")
+    with pytest.raises(ValueError, match="exactly one"):
+        vortexd.wing(naca="0012", dat_text="x", span=1, root_chord=1)
+    with pytest.raises(ValueError, match="mode"):
+        vortexd.WakeOptions(mode="frozen").to_proto()
+
+
+def test_closed_client_refuses_calls(daemon):
+    c = vortexd.Client(daemon.address)
+    c.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        c.server_info()
