@@ -26,3 +26,10 @@ if(TARGET vortexd AND TARGET vortexd-health)
                    --health $<TARGET_FILE:vortexd-health> --systemd-analyze ${VORTEXD_SYSTEMD_ANALYZE})
   set_tests_properties(Deploy.SystemdUnit PROPERTIES TIMEOUT 60)
 endif()
+
+if(TARGET vortexd AND TARGET vortexd-health)
+  # The container image, statically (no docker engine in CI); needs the built binaries.
+  add_test(NAME Deploy.Dockerfile
+           COMMAND ${_py} ${_here}/test_dockerfile.py --build-dir $<TARGET_FILE_DIR:vortexd>/..)
+  set_tests_properties(Deploy.Dockerfile PROPERTIES TIMEOUT 60)
+endif()
