@@ -13,7 +13,8 @@
 //     root chord 3 m, tip 0.75 m, trailing edges aligned, span 11.25 m on an arc of radius
 //     5.0237 m, 18 strips, free wake max_rows 50, rho 1.225, wind 10 m/s at 8 deg), prints
 //     "ready <session_id>", then serves commands read from stdin, one per line:
-//       step DT   one Session::step(DT); prints "<round trip s, %.9e> <fx, %a> <step_index>"
+//       step DT   one Session::step(DT); prints
+//                 "<round trip s, %.9e> <fx, %a> <step_index> <server solver wall time s, %.9e>"
 //       quit      closes the session and exits 0
 //     The round trip is timed around Session::step (request, RPC, conversion of the answer).
 // Errors: a vortexd::client::Error prints "error: <what()>" on stderr and exits 1.
@@ -159,8 +160,8 @@ int run_bench(const std::string& address, const std::string& dat_path) {
     const auto r = s.step(dt);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("%.9e %a %llu\n", seconds, r.loads.at(0).force.x(),
-                static_cast<unsigned long long>(r.step_index));
+    std::printf("%.9e %a %llu %.9e\n", seconds, r.loads.at(0).force.x(),
+                static_cast<unsigned long long>(r.step_index), r.wall_time);
     std::fflush(stdout);
   }
   s.close();
