@@ -103,20 +103,26 @@ def load_conf(path):
 
 
 def runtime_packages(binaries):
-    needed = set()
+    libs = set()
     for b in binaries:
         out = subprocess.run(["ldd", b], capture_output=True, text=True, check=True).stdout
-        for m in re.finditer(r"=> (/\S+)", out):
-            path = m.group(1)
-            real = os.path.realpath(path)
-            for cand in (real, real[4:] if real.startswith("/usr/") else real, path):
-                r = subprocess.run(["dpkg", "-S", cand], capture_output=True, text=True)
-                if r.returncode == 0:
-                    needed.add(r.stdout.split(":")[0].strip())
-                    break
-            else:
-                raise AssertionError(f"no Debian package owns {path} (needed by {b})")
-    return needed
+        libs |= {m.group(1) for m in re.finditer(r"=> (/\S+)", out)}
+    # One dpkg -S for every candidate name (merged /usr: dpkg may know the /lib spelling).
+    candidates = {}
+    for path in libs:
+        real = os.path.realpath(path)
+        for cand in (path, real, real[4:] if real.startswith("/usr/") else real):
+            candidates.setdefault(cand, path)
+    r = subprocess.run(["dpkg", "-S", *sorted(candidates)], capture_output=True, text=True)
+    owner = {}
+    for line in r.stdout.splitlines():
+        pkg, _, owned = line.partition(": ")
+        if owned in candidates:
+            owner[candidates[owned]] = pkg.split(":")[0].split(",")[0].strip()
+    missing = sorted(libs - set(owner))
+    if missing:
+        raise AssertionError(f"no Debian package owns {missing} (needed by {binaries})")
+    return set(owner.values())
 
 
 def validate(text, build_dir, patterns):
