@@ -33,3 +33,12 @@ if(TARGET vortexd AND TARGET vortexd-health)
            COMMAND ${_py} ${_here}/test_dockerfile.py --build-dir $<TARGET_FILE_DIR:vortexd>/..)
   set_tests_properties(Deploy.Dockerfile PROPERTIES TIMEOUT 60)
 endif()
+
+# The Kubernetes manifests, statically (no cluster in CI). kubectl is optional (Debian 12's
+# kubernetes-client is 1.20): when found, its `kubectl kustomize` rendering is validated too.
+set(_kubectl_args "")
+if(VORTEXD_KUBECTL)
+  set(_kubectl_args --kubectl ${VORTEXD_KUBECTL})
+endif()
+add_test(NAME Deploy.K8sManifests COMMAND ${_py} ${_here}/test_k8s.py --nginx ${VORTEXD_NGINX} ${_kubectl_args})
+set_tests_properties(Deploy.K8sManifests PROPERTIES TIMEOUT 60)
