@@ -92,6 +92,9 @@ def main():
                 check(False, f"{req} should fail")
             except grpc.RpcError as e:
                 check(e.code().name == code, f"{req}: {e.code()} {e.details()}")
+                if code == "NOT_FOUND":
+                    check("replica 'm1'" in e.details() and "memory only" in e.details(),
+                          f"an unknown id of this replica says sessions live in memory only: {e.details()!r}")
                 errors[code] += 1
         stub.CloseSession(pb2.CloseSessionRequest(session_id=s2), timeout=lib.RPC_TIMEOUT)
 
