@@ -1,7 +1,7 @@
 # client/: clients of the vortexd daemon: the C++ client library vortexd_client (vortexd::client)
 # and the README's example over the generated stubs.
 if(TARGET vortexd_proto)
-  add_library(vortexd_client src/client.cpp)
+  add_library(vortexd_client src/client.cpp src/local_daemon.cpp)
   add_library(vortexd::client ALIAS vortexd_client)
   target_include_directories(vortexd_client PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -23,3 +23,6 @@ target_include_directories(vortexd_cosim PUBLIC
 target_link_libraries(vortexd_cosim PUBLIC Eigen3::Eigen)
 target_compile_features(vortexd_cosim PUBLIC cxx_std_20)
 set_target_properties(vortexd_cosim PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# The tethered-kite co-simulation (KITE.md): kite mesh, controller, coupling, vortexd-kite.
+add_subdirectory(kite)

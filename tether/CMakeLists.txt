@@ -5,6 +5,7 @@ find_package(SUNDIALS 6.4 REQUIRED COMPONENTS cvode nvecserial sunmatrixdense su
 add_library(vortexd_tether
   src/cvode.cpp
   src/tether.cpp
+  src/kite.cpp
 )
 add_library(vortexd::tether ALIAS vortexd_tether)
 target_include_directories(vortexd_tether PUBLIC

@@ -6,7 +6,7 @@ endif()
 # bench_service: Step through the real daemon over localhost gRPC against the same step in process.
 if(TARGET vortexd AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_service.cpp)
   add_executable(bench_service bench_service.cpp ${PROJECT_SOURCE_DIR}/tests/service/daemon_fixture.cpp)
-  target_link_libraries(bench_service PRIVATE vortexd::proto vortexd::panel benchmark::benchmark)
+  target_link_libraries(bench_service PRIVATE vortexd::client vortexd::panel benchmark::benchmark)
   target_include_directories(bench_service PRIVATE ${PROJECT_SOURCE_DIR}/tests/service)
   target_compile_definitions(bench_service PRIVATE VORTEXD_DAEMON="$<TARGET_FILE:vortexd>"
     VORTEXD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

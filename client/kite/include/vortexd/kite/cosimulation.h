@@ -1,0 +1,155 @@
+// The tethered-kite co-simulation of ../shared/KITE.md: a vortexd session (the panel method)
+// and the kite-tether ODE (tether/kite.h, integrated by CVODE), coupled by the paper's master
+// (vortexd/cosim/master.h), with a steering controller (controller.h).
+//
+// One co-simulation step [t, t + h], in this order (the master's simulators):
+//   1. Steering: u(t) from the controller (or parked: u = 0, or a constant input), evaluated on
+//      the kite state at t.
+//   2. Aerodynamics: SetState(pose, velocity, angular velocity omega of kite.h, steering
+//      amplitude u) at t, then Step(h): the session moves the kite rigidly over the step, sheds
+//      and convects the wake and answers the pressure force F_a and the moment about the
+//      attachment point at t + h (world frame).
+//   3. Kite and tether: CVODE integrates the ODE from t to t + h with F_a and the yaw moment
+//      M_a . y_b held constant (the parasitic drag is part of the ODE).
+// A rejected step restores all three: the controller's memory, the session (SaveState taken
+// before the step, RestoreState) and CVODE (checkpoint (t, y), see cvode.h), so a run with
+// rejections gives the same trajectory as one without.
+// Added mass. The session's pressure contains the fluid's reaction to the kite's acceleration
+// (the -rho dmu/dt term): over step n it answers about -A (v_n - v_{n-1}) / h_n, with v the
+// velocities handed to SetState and A the added-mass matrix. Handing that to the ODE as an
+// explicit force is unstable whatever the step size when A exceeds the kite's mass (the classic
+// added-mass instability of partitioned fluid-structure coupling; here A_zz ~ 50 kg against
+// 6 kg, and each step multiplies a velocity error by about -A/m). With implicit_added_mass
+// (default) the co-simulation measures A once, from the session itself, when the kite is
+// released (four probe steps of 1 ms with velocity changes of 1 cm/s and 0.01 rad/s along the
+// body axes and about y_b, each rolled back), adds A (v_n - v_{n-1}) / h_n back to the load and
+// carries A as mass in the ODE (tether/kite.h, set_added_mass): the coupling is then stable
+// and the dynamics are those of the monolithic system up to the error of the estimate.
+// The linearity test of the master sees the kite-tether state only (positions, velocities,
+// yaw, yaw rate).
+//
+// Start: the kite at rest at the initial elevation/azimuth/yaw, the tether straight; or, with
+// start_at_equilibrium, the parked static equilibrium: steady panel solves in process
+// (vortexd_panel, no wake history) for the force, Tether::static_equilibrium for the line,
+// iterated until the top segment's direction and the force agree. During hold_time seconds
+// the kite is held still (the ODE is not integrated) while the session's wake develops, so the
+// released kite does not first see the impulsive-start loss of lift.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "vortexd/client/client.h"
+#include "vortexd/cosim/master.h"
+#include "vortexd/kite/controller.h"
+#include "vortexd/kite/geometry.h"
+#include "vortexd/tether/cvode.h"
+#include "vortexd/tether/kite.h"
+
+namespace vortexd::kite {
+
+enum class Steering {
+  kParked,    ///< u = 0
+  kConstant,  ///< u = constant_u
+  kPath,      ///< the controller, after controller_start seconds (u = 0 before)
+};
+
+struct CosimOptions {
+  KiteGeometry geometry;
+  tether::TetherParams tether;   ///< wind 6 m/s along +x by default (KITE.md)
+  tether::KiteParams kite;       ///< reference_area is replaced by the mesh's S_p
+  tether::Integrator::Options cvode;  ///< rtol = atol = 1e-6 (KITE.md)
+  cosim::MasterOptions master;   ///< paper values by default
+  // Aerodynamics (the session).
+  double density = 1.225;        ///< kg/m^3; also the tether's and the parasitic drag's
+  bool free_wake = true;
+  double wake_row_length = 0.0;  ///< m; 0 = the engine's default (0.1 x mean chord)
+  int wake_max_rows = 60;
+  int solver_threads = 0;        ///< 0 = the daemon's default
+  bool implicit_added_mass = true;  ///< see the header comment; false: plain explicit coupling
+  // Start.
+  double initial_elevation_deg = 60.0;
+  double initial_azimuth_deg = 0.0;
+  double initial_yaw_deg = 0.0;
+  bool start_at_equilibrium = true;
+  double hold_time = 1.0;        ///< s
+  // Steering.
+  Steering steering = Steering::kPath;
+  double constant_u = 0.0;
+  double controller_start = 0.0; ///< s (after hold_time is sensible)
+  PathSpec path;
+  ControllerGains gains;
+};
+
+/// One accepted step, everything in SI and the world frame.
+struct Sample {
+  double t = 0, h = 0;
+  int rejections = 0;
+  Eigen::Vector3d position, velocity;
+  double yaw = 0, yaw_rate = 0, u = 0;
+  double elevation = 0, azimuth = 0, heading = 0, path_s = 0, cross_track = 0;
+  Eigen::Vector3d aero_force, aero_moment;  ///< pressure loads; moment about the attachment point
+  Eigen::Vector3d parasitic_drag;
+  double tension_kite = 0, tension_anchor = 0;
+  double apparent_speed = 0, angle_of_attack = 0;  ///< |wind - v|, and atan2(v_a . y_b, v_a . x_b) (approx.)
+  std::uint32_t solver_iterations = 0;
+};
+
+/// Where the wall time went (seconds, summed over all attempts).
+struct Timing {
+  double aero_rpc = 0;      ///< SetState + Step + SaveState + RestoreState round trips
+  double aero_solver = 0;   ///< the daemon's Solver::step time (StepResponse summary)
+  double cvode = 0;         ///< Integrator::advance / checkpoint / restore
+  double total = 0;         ///< wall time inside run_until / advance
+  long steps_attempted = 0;
+};
+
+class Cosimulation {
+ public:
+  /// Creates the session on `client` and sets up the initial state (see the header). Throws
+  /// client::Error for an RPC failure, std::invalid_argument for bad options.
+  Cosimulation(client::Client& client, CosimOptions options);
+  ~Cosimulation();
+  Cosimulation(const Cosimulation&) = delete;
+  Cosimulation& operator=(const Cosimulation&) = delete;
+
+  const CosimOptions& options() const { return options_; }
+  const KiteMesh& mesh() const { return mesh_; }
+  const tether::KiteSystem& system() const { return *system_; }
+  const Eigen::VectorXd& state() const;
+  double time() const;
+  const cosim::Master& master() const;
+  const Timing& timing() const { return timing_; }
+  const std::string& session_id() const;
+
+  /// The sample of the current state (as after the last accepted step).
+  Sample sample() const;
+  /// One accepted step.
+  Sample advance();
+  /// Advance to t_end; on_sample after every accepted step.
+  void run_until(double t_end, const std::function<void(const Sample&)>& on_sample = {});
+
+  /// The parked equilibrium that start_at_equilibrium uses: state, force and elevation.
+  struct Equilibrium {
+    Eigen::VectorXd state;
+    Eigen::Vector3d aero_force;  ///< steady pressure force, W
+    int iterations = 0;
+  };
+  static Equilibrium parked_equilibrium(const CosimOptions& options, const KiteMesh& mesh,
+                                        const tether::KiteSystem& system);
+
+ private:
+  struct Parts;
+  CosimOptions options_;
+  KiteMesh mesh_;
+  std::unique_ptr<tether::KiteSystem> system_;
+  std::unique_ptr<Parts> parts_;
+  Timing timing_;
+};
+
+}  // namespace vortexd::kite
