@@ -3,7 +3,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
   find_package(CLI11 CONFIG REQUIRED)
   find_package(spdlog REQUIRED)
   find_package(gRPC CONFIG REQUIRED)
-  add_library(vortexd_service service.cpp convert.cpp metrics.cpp systemd_notify.cpp)
+  add_library(vortexd_service service.cpp convert.cpp metrics.cpp systemd_notify.cpp auth.cpp)
   target_include_directories(vortexd_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(vortexd_service PUBLIC vortexd::session vortexd::proto gRPC::grpc++
                         PRIVATE spdlog::spdlog)

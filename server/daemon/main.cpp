@@ -8,8 +8,14 @@
 // SIGINT: STOPPING=1, health NOT_SERVING, stop accepting calls, let calls in flight finish for up
 // to --drain-timeout s (then they are cancelled), exit 0. Exit 1 when the port cannot be bound or
 // the port file written or the metrics address bound; bad flags exit with CLI11's non-zero codes
-// (--help and --version exit 0). Sessions live in memory only: they end with the process (a
-// durable store would be recovered here, before READY=1).
+// (--help and --version exit 0).
+//
+// Durability: with --data-dir the sessions live in a SQLite store (store.h) and are recovered
+// from it before the port is bound (so before READY=1); without it they live in memory only.
+// Security: --auth-tokens turns on bearer-token authentication (auth.h, service.h); --tls-cert
+// and --tls-key serve TLS (--tls-client-ca: mutual TLS). A listening address that is not
+// loopback is refused (exit 1) unless the daemon has both TLS and tokens, or
+// --allow-insecure-remote is given.
 #include <pthread.h>
 #include <signal.h>
 
@@ -32,10 +38,12 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "auth.h"
 #include "metrics.h"
 #include "service.h"
 #include "systemd_notify.h"
 #include "vortexd/session/session.h"
+#include "vortexd/session/store.h"
 
 namespace {
 
@@ -51,7 +59,21 @@ struct Config {
   std::string replica_id;
   std::string metrics_listen;
   std::string metrics_port_file;
+  std::string data_dir;
+  std::string sync = "normal";
+  double idle_evict_seconds = 0;
+  int max_memory_mb = 0;
+  std::string auth_tokens;
+  std::string tls_cert, tls_key, tls_client_ca;
+  bool allow_insecure_remote = false;
 };
+
+bool read_file(const std::string& path, std::string* out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  out->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return static_cast<bool>(in) || in.eof();
+}
 
 /// The listening address with its port replaced by the one actually bound (for port 0).
 std::string bound_address(const std::string& address, int port) {
@@ -164,6 +186,47 @@ int main(int argc, char** argv) {
   app.add_option("--metrics-port-file", c.metrics_port_file,
                  "Write the bound metrics TCP port (decimal, one line) to this file")
       ->type_name("PATH");
+  app.add_option("--data-dir", c.data_dir,
+                 "Keep sessions in a SQLite store (WAL) in this directory: every acknowledged "
+                 "CreateSession/SetState/Step/SaveState/RestoreState/CloseSession survives kill -9, "
+                 "and the sessions are recovered on start; empty = in memory only")
+      ->type_name("DIR");
+  app.add_option("--sync", c.sync,
+                 "Store durability: normal survives the death of the process (kill -9, crash); "
+                 "full also an OS crash or power loss (an fsync per call)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"normal", "full"}))
+      ->type_name("MODE");
+  app.add_option("--idle-evict-seconds", c.idle_evict_seconds,
+                 "With --data-dir: drop sessions idle this long from memory (they stay in the store "
+                 "and are rebuilt on their next call); 0 = never")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e9))
+      ->type_name("SECONDS");
+  app.add_option("--max-memory-mb", c.max_memory_mb,
+                 "With --data-dir: evict the least recently used sessions while their estimated "
+                 "memory (state, checkpoints, influence cache) exceeds this; 0 = no budget")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1 << 24))
+      ->type_name("MB");
+  app.add_option("--max-sessions-per-owner", c.limits.max_sessions_per_owner,
+                 "Maximum sessions per owner (authenticated caller); 0 = only --max-sessions")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1 << 20))
+      ->type_name("N");
+  app.add_option("--auth-tokens", c.auth_tokens,
+                 "Authenticate callers: a file of \"owner token\" lines; calls carry the metadata "
+                 "\"authorization: Bearer <token>\"; each session belongs to the owner that created it")
+      ->type_name("FILE");
+  app.add_option("--tls-cert", c.tls_cert, "Serve TLS with this PEM certificate chain (with --tls-key)")
+      ->type_name("PEM");
+  app.add_option("--tls-key", c.tls_key, "The PEM private key of --tls-cert")->type_name("PEM");
+  app.add_option("--tls-client-ca", c.tls_client_ca,
+                 "Mutual TLS: require client certificates signed by this PEM CA bundle")
+      ->type_name("PEM");
+  app.add_flag("--allow-insecure-remote", c.allow_insecure_remote,
+               "Allow a non-loopback --listen address without TLS and tokens (e.g. behind a router "
+               "or service mesh that provides both)");
   app.add_option("--log-level", c.log_level, "Log level on stderr (key=value lines); debug logs every call")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
@@ -176,12 +239,49 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(c.log_level));
   spdlog::flush_on(spdlog::level::trace);
 
+  const bool tls = !c.tls_cert.empty() || !c.tls_key.empty();
+  if (tls && (c.tls_cert.empty() || c.tls_key.empty())) {
+    spdlog::error("event=bad_flags error=\"--tls-cert and --tls-key go together\"");
+    return 1;
+  }
+  if (!c.tls_client_ca.empty() && !tls) {
+    spdlog::error("event=bad_flags error=\"--tls-client-ca needs --tls-cert and --tls-key\"");
+    return 1;
+  }
+  if ((c.idle_evict_seconds > 0 || c.max_memory_mb > 0) && c.data_dir.empty()) {
+    spdlog::error("event=bad_flags error=\"--idle-evict-seconds and --max-memory-mb need --data-dir (eviction "
+                  "without a store would lose sessions)\"");
+    return 1;
+  }
+  if (!vortexd::daemon::is_loopback(c.listen) && !(tls && !c.auth_tokens.empty()) && !c.allow_insecure_remote) {
+    spdlog::error("event=insecure_listen address={} error=\"refusing a non-loopback address without TLS "
+                  "(--tls-cert/--tls-key) and tokens (--auth-tokens); pass --allow-insecure-remote to "
+                  "accept it\"",
+                  c.listen);
+    return 1;
+  }
+
   try {
-    vortexd::session::SessionManager sessions(c.limits);
+    std::unique_ptr<vortexd::daemon::TokenTable> tokens;
+    if (!c.auth_tokens.empty()) {
+      tokens = std::make_unique<vortexd::daemon::TokenTable>(vortexd::daemon::TokenTable::load(c.auth_tokens));
+      spdlog::info("event=auth tokens={} owners={}", tokens->size(), tokens->owners().size());
+    }
+    std::unique_ptr<vortexd::session::Store> store;
+    vortexd::session::ManagerOptions manager_options;
+    if (!c.data_dir.empty()) {
+      store = std::make_unique<vortexd::session::Store>(
+          c.data_dir, c.sync == "full" ? vortexd::session::Store::Sync::kFull : vortexd::session::Store::Sync::kNormal);
+      manager_options.store = store.get();
+      manager_options.rebuild = vortexd::daemon::rebuild_from_request(c.limits);
+      manager_options.idle_evict_seconds = c.idle_evict_seconds;
+      manager_options.max_memory_bytes = static_cast<std::size_t>(c.max_memory_mb) << 20;
+    }
+    vortexd::session::SessionManager sessions(c.limits, manager_options);
     const vortexd::daemon::SystemdNotifier systemd;
     vortexd::daemon::Metrics metrics(vortexd::daemon::version(), c.replica_id,
                                      [&sessions] { return static_cast<double>(sessions.size()); });
-    vortexd::daemon::AerodynamicsService service(sessions, {c.replica_id, &metrics});
+    vortexd::daemon::AerodynamicsService service(sessions, {c.replica_id, &metrics, tokens.get()});
     std::unique_ptr<vortexd::daemon::MetricsServer> metrics_server;
     if (!c.metrics_listen.empty()) {
       try {
@@ -208,7 +308,21 @@ int main(int argc, char** argv) {
     int port = 0;
     // No SO_REUSEPORT: a second daemon on a port in use must fail, not share the port.
     builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
-    builder.AddListeningPort(c.listen, grpc::InsecureServerCredentials(), &port);
+    std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
+    if (tls) {
+      grpc::SslServerCredentialsOptions ssl(c.tls_client_ca.empty()
+                                                ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                                                : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+      grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
+      if (!read_file(c.tls_key, &pair.private_key) || !read_file(c.tls_cert, &pair.cert_chain) ||
+          (!c.tls_client_ca.empty() && !read_file(c.tls_client_ca, &ssl.pem_root_certs))) {
+        spdlog::error("event=tls_failed error=\"cannot read --tls-cert, --tls-key or --tls-client-ca\"");
+        return 1;
+      }
+      ssl.pem_key_cert_pairs.push_back(std::move(pair));
+      credentials = grpc::SslServerCredentials(ssl);
+    }
+    builder.AddListeningPort(c.listen, credentials, &port);
     builder.SetMaxReceiveMessageSize(c.limits.max_message_bytes);
     builder.SetMaxSendMessageSize(c.limits.max_message_bytes);
     // Keepalive: ping idle clients every 30 s, drop them after 10 s without an answer; clients
@@ -241,11 +355,12 @@ int main(int argc, char** argv) {
     spdlog::info(
         "event=listening version={} address={} port={} threads={} solver_threads={} max_sessions={} "
         "max_panels={} max_wake_panels={} max_saved_states={} max_message_bytes={} log_level={} "
-        "drain_timeout_s={} replica={}",
+        "drain_timeout_s={} replica={} data_dir={} sync={} tls={} mtls={} auth={}",
         vortexd::daemon::version(), address, port, c.threads, c.limits.solver_threads,
         c.limits.max_sessions, c.limits.max_panels_per_session, c.limits.max_wake_panels,
         c.limits.max_saved_states, c.limits.max_message_bytes, c.log_level, c.drain_timeout,
-        c.replica_id.empty() ? std::string("-") : c.replica_id);
+        c.replica_id.empty() ? std::string("-") : c.replica_id, c.data_dir.empty() ? std::string("-") : c.data_dir,
+        c.sync, tls, !c.tls_client_ca.empty(), tokens != nullptr);
 
     // Serving: tell systemd (no-op without NOTIFY_SOCKET), then keep its watchdog fed.
     if (systemd.enabled()) {

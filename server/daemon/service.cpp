@@ -9,6 +9,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "auth.h"
 #include "convert.h"
 #include "metrics.h"
 #include "vortexd/status_code_name.h"
@@ -69,13 +70,15 @@ std::string cut(std::string message) {
 /// Runs one handler body: catches everything, checks the response size, logs.
 /// `session_id` is what the log line shows; the body may update it (CreateSession).
 template <class Body>
-grpc::Status handle(const char* method, grpc::ServerContext* context, std::string session_id,
+grpc::Status handle(const char* method, const Caller& caller, std::string session_id,
                     const google::protobuf::Message& response, const session::Limits& limits,
                     Metrics* metrics, Body&& body) noexcept {
   const auto start = std::chrono::steady_clock::now();
+  const grpc::ServerContext* context = caller.context;
   grpc::Status status;
   std::size_t bytes = 0;
   try {
+    if (caller.auth_error) throw SessionError(Code::kUnauthenticated, *caller.auth_error);
     body(session_id);
     bytes = response.ByteSizeLong();
     const auto max = static_cast<std::size_t>(std::max(limits.max_message_bytes, 0));
@@ -103,7 +106,8 @@ grpc::Status handle(const char* method, grpc::ServerContext* context, std::strin
     if (status.ok()) {
       spdlog::debug("method={} session={} code=OK ms={:.3f} bytes={}", method, sid, ms, bytes);
     } else {
-      spdlog::warn("method={} session={} code={} ms={:.3f} peer={} error={}", method, sid,
+      spdlog::warn("method={} session={} owner={} code={} ms={:.3f} peer={} error={}", method, sid,
+                   caller.owner.empty() ? std::string("-") : token(caller.owner),
                    status_code_name(status.error_code()), ms, context ? token(context->peer()) : std::string("-"),
                    quoted(status.error_message()));
     }
@@ -148,17 +152,53 @@ std::string AerodynamicsService::internal_id(const std::string& id) const {
   return id.substr(prefix_.size());
 }
 
-std::shared_ptr<session::Session> AerodynamicsService::find(const std::string& id) const {
+void AerodynamicsService::refuse(const SessionError& e, const std::string& id) const {
+  if (e.code() != Code::kNotFound && e.code() != Code::kPermissionDenied) throw e;
+  if (options_.tokens)
+    throw SessionError(Code::kPermissionDenied,
+                       "session '" + id + "' does not exist or belongs to another owner");
+  if (prefix_.empty()) throw e;
+  throw SessionError(Code::kNotFound, "unknown session '" + id + "' on replica '" + options_.replica_id +
+                                          "' (closed, or lost when the replica restarted: " +
+                                          (sessions_.durable() ? std::string("not in its store)")
+                                                               : std::string("sessions live in memory only)")));
+}
+
+session::SessionManager::Lease AerodynamicsService::find(const Caller& caller, const std::string& id) const {
   const std::string internal = internal_id(id);
-  if (prefix_.empty()) return sessions_.get(internal);
   try {
-    return sessions_.get(internal);
+    return sessions_.acquire(internal, caller.owner);
   } catch (const SessionError& e) {
-    if (e.code() != Code::kNotFound) throw;
-    throw SessionError(Code::kNotFound, "unknown session '" + id + "' on replica '" + options_.replica_id +
-                                            "' (closed, or lost when the replica restarted: sessions live in "
-                                            "memory only)");
+    refuse(e, id);
   }
+}
+
+Caller AerodynamicsService::caller_of(const grpc::ServerContext* context) const {
+  Caller c;
+  c.context = context;
+  if (!options_.tokens) return c;
+  const auto& metadata = context->client_metadata();
+  const auto range = metadata.equal_range("authorization");
+  std::optional<std::string> owner;
+  int headers = 0;
+  for (auto it = range.first; it != range.second; ++it, ++headers)
+    owner = options_.tokens->owner_of(std::string_view(it->second.data(), it->second.size()));
+  if (headers == 0)
+    c.auth_error = "missing credentials: send the metadata \"authorization: Bearer <token>\"";
+  else if (headers > 1 || !owner)
+    c.auth_error = "invalid credentials: unknown bearer token";
+  else
+    c.owner = *owner;
+  return c;
+}
+
+session::Rebuild rebuild_from_request(const session::Limits& limits) {
+  return [limits](const std::string& recipe) {
+    v1::CreateSessionRequest request;
+    if (!request.ParseFromString(recipe))
+      throw SessionError(Code::kDataLoss, "the stored CreateSession request does not parse");
+    return to_setup(request, limits);
+  };
 }
 
 const char* version() { return VORTEXD_VERSION; }
@@ -175,16 +215,58 @@ grpc::StatusCode status_code(Code code, const grpc::ServerContext* context) {
         return grpc::StatusCode::DEADLINE_EXCEEDED;
       return grpc::StatusCode::CANCELLED;
     case Code::kInternal: return grpc::StatusCode::INTERNAL;
+    case Code::kDataLoss: return grpc::StatusCode::DATA_LOSS;
+    case Code::kUnauthenticated: return grpc::StatusCode::UNAUTHENTICATED;
+    case Code::kPermissionDenied: return grpc::StatusCode::PERMISSION_DENIED;
   }
   return grpc::StatusCode::INTERNAL;
 }
 
-grpc::Status AerodynamicsService::CreateSession(grpc::ServerContext* context,
-                                                const v1::CreateSessionRequest* request,
+// ---- RPC entry points: the caller, then the in-process implementation ----------------------
+
+grpc::Status AerodynamicsService::CreateSession(grpc::ServerContext* context, const v1::CreateSessionRequest* request,
                                                 v1::CreateSessionResponse* response) {
-  return handle("CreateSession", context, "", *response, sessions_.limits(), options_.metrics, [&](std::string& sid) {
-    session::SessionSetup setup = to_setup(*request, sessions_.limits());
-    const auto s = sessions_.create(std::move(setup));
+  return invoke(caller_of(context), *request, response);
+}
+grpc::Status AerodynamicsService::SetState(grpc::ServerContext* context, const v1::SetStateRequest* request,
+                                           v1::SetStateResponse* response) {
+  return invoke(caller_of(context), *request, response);
+}
+grpc::Status AerodynamicsService::Step(grpc::ServerContext* context, const v1::StepRequest* request,
+                                       v1::StepResponse* response) {
+  return invoke(caller_of(context), *request, response);
+}
+grpc::Status AerodynamicsService::GetLoads(grpc::ServerContext* context, const v1::GetLoadsRequest* request,
+                                           v1::GetLoadsResponse* response) {
+  return invoke(caller_of(context), *request, response);
+}
+grpc::Status AerodynamicsService::SaveState(grpc::ServerContext* context, const v1::SaveStateRequest* request,
+                                            v1::SaveStateResponse* response) {
+  return invoke(caller_of(context), *request, response);
+}
+grpc::Status AerodynamicsService::RestoreState(grpc::ServerContext* context, const v1::RestoreStateRequest* request,
+                                               v1::RestoreStateResponse* response) {
+  return invoke(caller_of(context), *request, response);
+}
+grpc::Status AerodynamicsService::CloseSession(grpc::ServerContext* context, const v1::CloseSessionRequest* request,
+                                               v1::CloseSessionResponse* response) {
+  return invoke(caller_of(context), *request, response);
+}
+grpc::Status AerodynamicsService::ListSessions(grpc::ServerContext* context, const v1::ListSessionsRequest* request,
+                                               v1::ListSessionsResponse* response) {
+  return invoke(caller_of(context), *request, response);
+}
+grpc::Status AerodynamicsService::ServerInfo(grpc::ServerContext* context, const v1::ServerInfoRequest* request,
+                                             v1::ServerInfoResponse* response) {
+  return invoke(caller_of(context), *request, response);
+}
+
+grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::CreateSessionRequest& request,
+                                         v1::CreateSessionResponse* response) {
+  return handle("CreateSession", c, "", *response, sessions_.limits(), options_.metrics, [&](std::string& sid) {
+    session::SessionSetup setup = to_setup(request, sessions_.limits());
+    const auto s = sessions_.create(std::move(setup), c.owner,
+                                    sessions_.durable() ? request.SerializeAsString() : std::string());
     sid = external_id(s->id());
     std::lock_guard lock(s->mutex());
     to_proto(s->info(), response->mutable_session());
@@ -192,27 +274,26 @@ grpc::Status AerodynamicsService::CreateSession(grpc::ServerContext* context,
   });
 }
 
-grpc::Status AerodynamicsService::SetState(grpc::ServerContext* context, const v1::SetStateRequest* request,
-                                           v1::SetStateResponse* response) {
-  return handle("SetState", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
-    const auto s = find(request->session_id());
-    const session::StateUpdate update = to_update(*request);
-    std::lock_guard lock(s->mutex());
+grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::SetStateRequest& request,
+                                         v1::SetStateResponse* response) {
+  return handle("SetState", c, request.session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const auto s = find(c, request.session_id());
+    const session::StateUpdate update = to_update(request);
     s->set_state(update);
     to_proto(s->info(), response->mutable_session());
-    response->mutable_session()->set_session_id(request->session_id());
+    response->mutable_session()->set_session_id(request.session_id());
   });
 }
 
-grpc::Status AerodynamicsService::Step(grpc::ServerContext* context, const v1::StepRequest* request,
-                                       v1::StepResponse* response) {
-  return handle("Step", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
-    const auto s = find(request->session_id());
-    const auto points = to_moment_points(request->moment_points(), "moment_points");
-    std::lock_guard lock(s->mutex());
+grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::StepRequest& request, v1::StepResponse* response) {
+  return handle("Step", c, request.session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const auto s = find(c, request.session_id());
+    const auto points = to_moment_points(request.moment_points(), "moment_points");
     const auto start = std::chrono::steady_clock::now();
-    const session::StepResult result =
-        s->step(request->dt(), request->step_index(), points, [context] { return context->IsCancelled(); });
+    const grpc::ServerContext* context = c.context;
+    session::CancelCheck cancel;
+    if (context) cancel = [context] { return context->IsCancelled(); };
+    const session::StepResult result = s->step(request.dt(), request.step_index(), points, cancel);
     if (options_.metrics) {
       if (result.replayed)
         options_.metrics->record_replay();
@@ -225,16 +306,15 @@ grpc::Status AerodynamicsService::Step(grpc::ServerContext* context, const v1::S
   });
 }
 
-grpc::Status AerodynamicsService::GetLoads(grpc::ServerContext* context, const v1::GetLoadsRequest* request,
-                                           v1::GetLoadsResponse* response) {
-  return handle("GetLoads", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
-    const auto s = find(request->session_id());
-    const auto points = to_moment_points(request->moment_points(), "moment_points");
-    std::lock_guard lock(s->mutex());
+grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::GetLoadsRequest& request,
+                                         v1::GetLoadsResponse* response) {
+  return handle("GetLoads", c, request.session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const auto s = find(c, request.session_id());
+    const auto points = to_moment_points(request.moment_points(), "moment_points");
     to_proto(s->loads(points), response);
-    if (request->panel_fields())
+    if (request.panel_fields())
       for (const auto& f : s->fields()) to_proto(f, response->add_fields());
-    if (request->wake_geometry()) {
+    if (request.wake_geometry()) {
       const auto wakes = s->wakes();
       const auto& topology = s->model().wakes();
       for (std::size_t k = 0; k < wakes.size(); ++k)
@@ -244,11 +324,10 @@ grpc::Status AerodynamicsService::GetLoads(grpc::ServerContext* context, const v
   });
 }
 
-grpc::Status AerodynamicsService::SaveState(grpc::ServerContext* context, const v1::SaveStateRequest* request,
-                                            v1::SaveStateResponse* response) {
-  return handle("SaveState", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
-    const auto s = find(request->session_id());
-    std::lock_guard lock(s->mutex());
+grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::SaveStateRequest& request,
+                                         v1::SaveStateResponse* response) {
+  return handle("SaveState", c, request.session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const auto s = find(c, request.session_id());
     response->set_checkpoint_id(s->save());
     const session::Info info = s->info();
     response->set_time_s(info.time);
@@ -257,45 +336,43 @@ grpc::Status AerodynamicsService::SaveState(grpc::ServerContext* context, const 
   });
 }
 
-grpc::Status AerodynamicsService::RestoreState(grpc::ServerContext* context,
-                                               const v1::RestoreStateRequest* request,
-                                               v1::RestoreStateResponse* response) {
-  return handle("RestoreState", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
-    const auto s = find(request->session_id());
-    if (request->checkpoint_id().empty())
-      throw SessionError(Code::kInvalidArgument, "checkpoint_id is empty");
-    std::lock_guard lock(s->mutex());
-    s->restore(request->checkpoint_id(), request->discard());
+grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::RestoreStateRequest& request,
+                                         v1::RestoreStateResponse* response) {
+  return handle("RestoreState", c, request.session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const auto s = find(c, request.session_id());
+    if (request.checkpoint_id().empty()) throw SessionError(Code::kInvalidArgument, "checkpoint_id is empty");
+    s->restore(request.checkpoint_id(), request.discard());
     to_proto(s->info(), response->mutable_session());
-    response->mutable_session()->set_session_id(request->session_id());
+    response->mutable_session()->set_session_id(request.session_id());
   });
 }
 
-grpc::Status AerodynamicsService::CloseSession(grpc::ServerContext* context,
-                                               const v1::CloseSessionRequest* request,
-                                               v1::CloseSessionResponse* response) {
-  return handle("CloseSession", context, request->session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
-    if (request->session_id().empty()) throw SessionError(Code::kInvalidArgument, "session_id is empty");
-    if (!prefix_.empty()) find(request->session_id());  // the NOT_FOUND messages naming the replica
-    sessions_.close(internal_id(request->session_id()));
+grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::CloseSessionRequest& request,
+                                         v1::CloseSessionResponse* response) {
+  return handle("CloseSession", c, request.session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    const std::string internal = internal_id(request.session_id());
+    try {
+      sessions_.close(internal, c.owner);
+    } catch (const SessionError& e) {
+      refuse(e, request.session_id());
+    }
   });
 }
 
-grpc::Status AerodynamicsService::ListSessions(grpc::ServerContext* context,
-                                               const v1::ListSessionsRequest* request,
-                                               v1::ListSessionsResponse* response) {
-  return handle("ListSessions", context, "", *response, sessions_.limits(), options_.metrics, [&](std::string&) {
-    for (const auto& s : sessions_.list()) {
+grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::ListSessionsRequest& request,
+                                         v1::ListSessionsResponse* response) {
+  return handle("ListSessions", c, "", *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+    for (const auto& i : sessions_.infos(c.owner)) {
       auto* info = response->add_sessions();
-      to_proto(s->published(), info);
+      to_proto(i, info);
       info->set_session_id(external_id(info->session_id()));
     }
   });
 }
 
-grpc::Status AerodynamicsService::ServerInfo(grpc::ServerContext* context, const v1::ServerInfoRequest* request,
-                                             v1::ServerInfoResponse* response) {
-  return handle("ServerInfo", context, "", *response, sessions_.limits(), options_.metrics, [&](std::string&) {
+grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::ServerInfoRequest& request,
+                                         v1::ServerInfoResponse* response) {
+  return handle("ServerInfo", c, "", *response, sessions_.limits(), options_.metrics, [&](std::string&) {
     const session::Limits& l = sessions_.limits();
     auto u32 = [](int v) { return static_cast<std::uint32_t>(std::max(v, 0)); };
     response->set_version(version());
@@ -305,7 +382,8 @@ grpc::Status AerodynamicsService::ServerInfo(grpc::ServerContext* context, const
     response->set_max_wake_panels(u32(l.max_wake_panels));
     response->set_max_saved_states(u32(l.max_saved_states));
     response->set_max_message_bytes(u32(l.max_message_bytes));
-    response->set_sessions(u32(sessions_.size()));
+    // With authentication, the caller's own sessions (the others' are none of its business).
+    response->set_sessions(u32(options_.tokens ? static_cast<int>(sessions_.infos(c.owner).size()) : sessions_.size()));
   });
 }
 

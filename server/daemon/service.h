@@ -20,8 +20,21 @@
 //   replica named by the prefix (deploy/README.md). Empty (default): ids are passed through.
 // - Metrics (ServiceOptions::metrics, may be null): every call is counted by method and gRPC
 //   code where its status is final (handle()); Step records its wall time and iterations.
+// - Authentication (ServiceOptions::tokens, may be null = none): every call must carry the
+//   metadata "authorization: Bearer <token>" of a known token, else UNAUTHENTICATED (before the
+//   request is looked at). The token's owner owns the sessions it creates; a call naming a
+//   session of another owner, or one that does not exist, is PERMISSION_DENIED with the same
+//   message ("session '<id>' does not exist or belongs to another owner"), so that ids cannot
+//   be probed. ListSessions lists the caller's sessions only, ServerInfo.sessions counts them.
+//   Without tokens every caller is the owner "" (today's behaviour: NOT_FOUND for unknown ids).
+// - A session whose stored records are corrupt answers DATA_LOSS (after the owner check); the
+//   others are served as usual. CloseSession removes it.
+// - In-process calls (the fuzz target, tests): invoke(caller, request, &response) runs exactly
+//   the code of the RPC without a grpc::ServerContext (Caller::context null: never cancelled,
+//   no deadline); the RPC methods are invoke(caller_of(context), ...).
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include <grpcpp/grpcpp.h>
@@ -43,10 +56,24 @@ class Metrics;
 /// A DNS-label-like replica id: 1..63 of [a-z0-9-], starting and ending with [a-z0-9].
 bool valid_replica_id(const std::string& id);
 
+class TokenTable;
+
 struct ServiceOptions {
   std::string replica_id;     ///< "" = no session id prefix; else valid_replica_id()
   Metrics* metrics = nullptr;  ///< not owned; outlives the service
+  const TokenTable* tokens = nullptr;  ///< not owned; null = no authentication
 };
+
+/// Who is calling, as the service sees it.
+struct Caller {
+  const grpc::ServerContext* context = nullptr;  ///< null for in-process calls
+  std::string owner;                             ///< "" without authentication
+  std::optional<std::string> auth_error;         ///< set: the call is refused UNAUTHENTICATED
+};
+
+/// The daemon's session::Rebuild: parses a stored CreateSessionRequest and converts it with
+/// to_setup() under `limits` (unparsable bytes are kDataLoss).
+session::Rebuild rebuild_from_request(const session::Limits& limits);
 
 class AerodynamicsService final : public vortexd::v1::Aerodynamics::Service {
  public:
@@ -72,13 +99,28 @@ class AerodynamicsService final : public vortexd::v1::Aerodynamics::Service {
   grpc::Status ServerInfo(grpc::ServerContext* context, const v1::ServerInfoRequest* request,
                           v1::ServerInfoResponse* response) override;
 
+  /// The caller of a gRPC call: its context and, with tokens, its owner or auth error.
+  Caller caller_of(const grpc::ServerContext* context) const;
+
+  grpc::Status invoke(const Caller& c, const v1::CreateSessionRequest& q, v1::CreateSessionResponse* r);
+  grpc::Status invoke(const Caller& c, const v1::SetStateRequest& q, v1::SetStateResponse* r);
+  grpc::Status invoke(const Caller& c, const v1::StepRequest& q, v1::StepResponse* r);
+  grpc::Status invoke(const Caller& c, const v1::GetLoadsRequest& q, v1::GetLoadsResponse* r);
+  grpc::Status invoke(const Caller& c, const v1::SaveStateRequest& q, v1::SaveStateResponse* r);
+  grpc::Status invoke(const Caller& c, const v1::RestoreStateRequest& q, v1::RestoreStateResponse* r);
+  grpc::Status invoke(const Caller& c, const v1::CloseSessionRequest& q, v1::CloseSessionResponse* r);
+  grpc::Status invoke(const Caller& c, const v1::ListSessionsRequest& q, v1::ListSessionsResponse* r);
+  grpc::Status invoke(const Caller& c, const v1::ServerInfoRequest& q, v1::ServerInfoResponse* r);
+
  private:
   /// The id clients see for a session-layer id.
   std::string external_id(const std::string& id) const;
   /// The session-layer id of a client's id (see the header comment for the errors).
   std::string internal_id(const std::string& id) const;
-  /// The session of a client's id.
-  std::shared_ptr<session::Session> find(const std::string& id) const;
+  /// The session of a client's id, locked for the call (see the header comment for the errors).
+  session::SessionManager::Lease find(const Caller& caller, const std::string& id) const;
+  /// Turns the manager's kNotFound / kPermissionDenied into the answer the header describes.
+  [[noreturn]] void refuse(const session::SessionError& e, const std::string& id) const;
 
   session::SessionManager& sessions_;
   ServiceOptions options_;

@@ -9,6 +9,8 @@
 #include <utility>
 
 #include "vortexd/panel/surface.h"
+#include "vortexd/session/record.h"
+#include "vortexd/session/store.h"
 
 namespace vortexd::session {
 
@@ -224,19 +226,93 @@ Session::Session(std::string id, SessionSetup setup, const Limits& limits)
   publish();
 }
 
-Info Session::info() const {
+Info Session::info() const { return info_of(now_, saved_states()); }
+
+Info Session::info_of(const Snapshot& s, int saved_states) const {
   Info out;
   out.id = id_;
   out.label = label_;
-  out.time = now_.state.time;
-  out.step_index = static_cast<std::uint64_t>(now_.state.step_index);
+  out.time = s.state.time;
+  out.step_index = static_cast<std::uint64_t>(s.state.step_index);
   out.panels = model().panel_count();
   const auto& topos = model().wakes();
-  for (std::size_t w = 0; w < topos.size() && w < now_.state.wakes.size(); ++w)
-    out.wake_panels += now_.state.wakes[w].rows() * static_cast<int>(topos[w].segment_slots.size());
-  out.saved_states = saved_states();
+  for (std::size_t w = 0; w < topos.size() && w < s.state.wakes.size(); ++w)
+    out.wake_panels += s.state.wakes[w].rows() * static_cast<int>(topos[w].segment_slots.size());
+  out.saved_states = saved_states;
   for (const auto& body : model().bodies()) out.bodies.push_back(body.name);
   return out;
+}
+
+void Session::persist(const Snapshot* now, const Snapshot* now_after, const std::string* add_id,
+                      std::vector<std::string> drop, std::uint64_t counter, int saved_after) {
+  if (!store_) return;
+  Store::Change change;
+  std::string now_record, checkpoint_record;
+  if (now) {
+    now_record = record::encode_snapshot(*now);
+    change.now = &now_record;
+  }
+  if (add_id) {
+    checkpoint_record = record::encode_snapshot(now_);
+    change.add_checkpoint_id = *add_id;
+    change.add_checkpoint = &checkpoint_record;
+  }
+  change.drop_checkpoints = std::move(drop);
+  change.checkpoint_counter = counter;
+  change.info = record::encode_info(owner_, info_of(now_after ? *now_after : now_, saved_after));
+  store_->commit(id_, change);
+}
+
+void Session::check_snapshot(const Snapshot& s, const std::string& what) const {
+  const panel::Model& m = model();
+  auto lost = [&](const std::string& message) {
+    fail(Code::kDataLoss, "session '" + id_ + "': the stored " + what + " does not fit the model: " + message);
+  };
+  try {
+    solver_->check(s.state);
+  } catch (const std::invalid_argument& e) {
+    lost(e.what());
+  }
+  const auto& topos = m.wakes();
+  if (!s.state.wakes.empty()) {
+    for (std::size_t w = 0; w < topos.size(); ++w) {
+      const panel::WakeState& wk = s.state.wakes[w];
+      const auto slots = static_cast<int>(topos[w].slot_node.size());
+      if (wk.slots == 0 && wk.nodes.empty() && wk.strength.empty()) continue;
+      if (wk.slots != slots || wk.nodes.size() % static_cast<std::size_t>(slots) != 0 || wk.nodes.size() < static_cast<std::size_t>(slots))
+        lost("wakes[" + std::to_string(w) + "]: node grid does not match the trailing edge");
+      if (wk.strength.size() != static_cast<std::size_t>(wk.rows()) * topos[w].segment_slots.size())
+        lost("wakes[" + std::to_string(w) + "]: strengths do not match the rows");
+    }
+  }
+  const auto n = static_cast<Eigen::Index>(m.panel_count());
+  for (const auto* v : {&s.state.doublet, &s.state.source, &s.state.dphi_dt, &s.state.pressure})
+    if (v->size() != 0 && v->size() != n) lost("per-panel arrays of the wrong size");
+  if (!s.state.surface_velocity.empty() && s.state.surface_velocity.size() != static_cast<std::size_t>(n))
+    lost("surface velocities of the wrong size");
+  if (s.state.solved && s.state.pressure.size() != n) lost("a solved state without pressures");
+  if (s.state.step_index < 0) lost("negative step index");
+  if (s.amplitudes.size() != setups_.size()) lost("mode amplitudes for the wrong number of bodies");
+  for (std::size_t b = 0; b < setups_.size(); ++b)
+    if (s.amplitudes[b].size() != setups_[b].modes.size())
+      lost("mode amplitudes of body '" + m.bodies()[b].name + "'");
+  if (s.last_step) {
+    if (s.last_step->loads.size() != m.bodies().size() || s.last_step->bodies.size() != m.bodies().size())
+      lost("the last step's loads");
+    if (!(s.last_dt > 0)) lost("the last step's dt");
+  }
+}
+
+void Session::recover(Snapshot now, std::deque<std::pair<std::string, Snapshot>> checkpoints,
+                      std::uint64_t checkpoint_counter) {
+  check_snapshot(now, "state");
+  for (const auto& [cp, snapshot] : checkpoints) check_snapshot(snapshot, "checkpoint '" + cp + "'");
+  while (checkpoints.size() > static_cast<std::size_t>(std::max(limits_.max_saved_states, 0)))
+    checkpoints.pop_front();
+  now_ = std::move(now);
+  checkpoints_ = std::move(checkpoints);
+  checkpoint_counter_ = checkpoint_counter;
+  publish();
 }
 
 // Updates are applied in order to a copy of the snapshot; it is committed only when every one of
@@ -329,6 +405,7 @@ void Session::set_state(const StateUpdate& update) {
   } catch (const std::invalid_argument& e) {
     invalid(e.what());
   }
+  persist(&next, &next, nullptr, {}, checkpoint_counter_, saved_states());
   now_ = std::move(next);
   publish();
 }
@@ -376,10 +453,10 @@ StepResult Session::step(double dt, std::uint64_t expected_index,
   result.replayed = false;
   if (cancel && cancel()) fail(Code::kCancelled, "step cancelled before it committed");
 
-  // Commit.
-  now_.state = std::move(next);
-  now_.last_step = result;
-  now_.last_dt = dt;
+  // Write ahead, then commit.
+  Snapshot committed{std::move(next), now_.amplitudes, result, dt};
+  persist(&committed, &committed, nullptr, {}, checkpoint_counter_, saved_states());
+  now_ = std::move(committed);
   publish();
   return result;
 }
@@ -463,6 +540,11 @@ std::string Session::save() {
          "max_saved_states = " + std::to_string(limits_.max_saved_states) +
              ": checkpoints are disabled");
   std::string checkpoint_id = "cp-" + std::to_string(checkpoint_counter_ + 1);
+  const auto keep = static_cast<std::size_t>(limits_.max_saved_states);
+  std::vector<std::string> evicted;
+  for (std::size_t i = 0; checkpoints_.size() + 1 > keep + i; ++i) evicted.push_back(checkpoints_[i].first);
+  persist(nullptr, nullptr, &checkpoint_id, evicted, checkpoint_counter_ + 1,
+          static_cast<int>(std::min(checkpoints_.size() + 1, keep)));
   checkpoints_.emplace_back(checkpoint_id, now_);
   ++checkpoint_counter_;
   while (checkpoints_.size() > static_cast<std::size_t>(limits_.max_saved_states))
@@ -475,6 +557,10 @@ void Session::restore(const std::string& checkpoint_id, bool discard) {
   const auto it = std::find_if(checkpoints_.begin(), checkpoints_.end(),
                                [&](const auto& c) { return c.first == checkpoint_id; });
   if (it == checkpoints_.end()) fail(Code::kNotFound, "unknown checkpoint '" + checkpoint_id + "'");
+  std::vector<std::string> dropped;
+  if (discard) dropped.push_back(checkpoint_id);
+  persist(&it->second, &it->second, nullptr, std::move(dropped), checkpoint_counter_,
+          saved_states() - (discard ? 1 : 0));
   if (discard) {
     now_ = std::move(it->second);
     checkpoints_.erase(it);
@@ -484,7 +570,31 @@ void Session::restore(const std::string& checkpoint_id, bool discard) {
   publish();
 }
 
+namespace {
+
+std::size_t state_bytes(const panel::State& s) {
+  std::size_t n = sizeof(panel::State);
+  for (const auto& b : s.bodies)
+    for (const auto& nodes : b.surface_nodes) n += nodes.size() * sizeof(Vector3);
+  for (const auto& w : s.wakes) n += w.nodes.size() * sizeof(Vector3) + w.strength.size() * sizeof(double);
+  n += static_cast<std::size_t>(s.doublet.size() + s.source.size() + s.dphi_dt.size() + s.pressure.size()) *
+       sizeof(double);
+  return n + s.surface_velocity.size() * sizeof(Vector3);
+}
+
+}  // namespace
+
 void Session::publish() {
+  // The estimate: the solver's per-body influence cache (doublet and source blocks and the LU
+  // of the doublet block, n_b^2 doubles each), the state and every checkpoint's state.
+  std::size_t bytes = state_bytes(now_.state);
+  for (const auto& [cp, s] : checkpoints_) bytes += state_bytes(s.state);
+  const panel::Model& m = model();
+  for (std::size_t b = 0; b < m.bodies().size(); ++b) {
+    const auto nb = static_cast<std::size_t>(m.body_end(static_cast<int>(b)) - m.body_begin(static_cast<int>(b)));
+    bytes += 3 * nb * nb * sizeof(double);
+  }
+  memory_bytes_.store(bytes);
   Info snapshot = info();
   std::lock_guard lock(published_mutex_);
   published_ = std::move(snapshot);

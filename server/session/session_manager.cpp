@@ -1,15 +1,24 @@
-// SessionManager: the table of open sessions. Session ids are "s-<counter>-<16 random hex
-// digits>": unique (the counter) and not guessable (std::random_device), so that one client
-// cannot address another client's session by trying ids.
+// SessionManager: the table of sessions, in memory and (optionally) in the store. Session ids are
+// "s-<counter>-<16 random hex digits>": unique (the counter, continued after a restart) and not
+// guessable (std::random_device), so that one client cannot address another client's session by
+// trying ids. See session.h for the contract.
 #include <algorithm>
+#include <charconv>
+#include <chrono>
 #include <cstdio>
 #include <random>
 
+#include <spdlog/spdlog.h>
+
+#include "vortexd/session/record.h"
 #include "vortexd/session/session.h"
+#include "vortexd/session/store.h"
 
 namespace vortexd::session {
 
 namespace {
+
+using Clock = std::chrono::steady_clock;
 
 std::string random_hex64() {
   std::random_device device;
@@ -25,54 +34,360 @@ std::string random_hex64() {
                      "max_sessions = " + std::to_string(max_sessions) + " sessions are open");
 }
 
+[[noreturn]] void owner_full(int max) {
+  throw SessionError(Code::kResourceExhausted, "max_sessions_per_owner = " + std::to_string(max) +
+                                                   " sessions of this owner are open: close one first");
+}
+
+[[noreturn]] void unknown(const std::string& id) {
+  throw SessionError(Code::kNotFound, "unknown session '" + id + "'");
+}
+
+/// The counter of an id "s-<counter>-<hex>", 0 if it has another form.
+std::uint64_t counter_of(const std::string& id) {
+  if (id.rfind("s-", 0) != 0) return 0;
+  std::uint64_t v = 0;
+  const auto r = std::from_chars(id.data() + 2, id.data() + id.size(), v);
+  return r.ec == std::errc() ? v : 0;
+}
+
 }  // namespace
 
-SessionManager::SessionManager(Limits limits) : limits_(limits) {}
+struct SessionManager::Entry {
+  std::string id, owner;
+  std::mutex call;                   ///< held for the duration of each call (Lease)
+  // Guarded by the manager's mutex_:
+  std::shared_ptr<Session> session;  ///< null: in the store only
+  std::string lost;                  ///< non-empty: the kDataLoss message
+  Info info;                         ///< as of the eviction (or recovery)
+  bool closed = false;
+  Clock::time_point last_used = Clock::now();
+};
 
-std::shared_ptr<Session> SessionManager::create(SessionSetup setup) {
+SessionManager::SessionManager(Limits limits, ManagerOptions options)
+    : limits_(limits), options_(std::move(options)) {
+  if (!options_.store) return;
+  if (!options_.rebuild) throw std::invalid_argument("SessionManager: a store needs a rebuild function");
+  // Recovery: the index first (so every session is listed), then every session rebuilt.
+  for (auto& row : options_.store->index()) {
+    auto e = std::make_shared<Entry>();
+    e->id = row.id;
+    e->owner = row.owner;
+    e->info.id = row.id;
+    try {
+      record::StoredInfo stored = record::decode_info(row.info);
+      if (stored.owner != row.owner || stored.info.id != row.id)
+        throw SessionError(Code::kDataLoss, "stored record: the info names another session or owner");
+      e->info = std::move(stored.info);
+    } catch (const SessionError& err) {
+      e->lost = "session '" + row.id + "': " + err.what();
+    }
+    counter_ = std::max(counter_, counter_of(row.id));
+    sessions_.emplace(row.id, std::move(e));
+  }
+  int recovered = 0, lost = 0;
+  for (auto& [id, e] : sessions_) {
+    const std::lock_guard call(e->call);
+    if (e->lost.empty()) {
+      try {
+        e->session = load(*e);
+      } catch (const SessionError&) {
+      }
+    }
+    if (e->lost.empty()) {
+      ++recovered;
+    } else {
+      ++lost;
+      spdlog::error("event=session_data_loss session={} error=\"{}\"", id, e->lost);
+    }
+    enforce_budget(e.get());
+  }
+  if (!sessions_.empty())
+    spdlog::info("event=recovered sessions={} data_loss={} resident={} store={}", recovered, lost, resident(),
+                 options_.store->path());
+  if (options_.idle_evict_seconds > 0 || options_.max_memory_bytes > 0)
+    sweep_thread_ = std::thread([this] { sweeper(); });
+}
+
+SessionManager::~SessionManager() {
+  {
+    const std::lock_guard lock(sweep_mutex_);
+    stop_ = true;
+  }
+  sweep_wake_.notify_all();
+  if (sweep_thread_.joinable()) sweep_thread_.join();
+}
+
+std::shared_ptr<Session> SessionManager::load(Entry& e) {
+  try {
+    Store::Loaded rows = options_.store->load(e.id);
+    const record::Recipe recipe = record::decode_recipe(rows.recipe);
+    if (recipe.owner != e.owner)
+      throw SessionError(Code::kDataLoss, "stored record: the recipe names another owner");
+    SessionSnapshot now = record::decode_snapshot(rows.now);
+    std::deque<std::pair<std::string, SessionSnapshot>> checkpoints;
+    for (auto& [cp, bytes] : rows.checkpoints) checkpoints.emplace_back(cp, record::decode_snapshot(bytes));
+    SessionSetup setup;
+    try {
+      setup = options_.rebuild(recipe.bytes);
+    } catch (const SessionError& err) {
+      throw SessionError(Code::kDataLoss, std::string("the stored CreateSession request no longer builds: ") + err.what());
+    }
+    auto session = std::make_shared<Session>(e.id, std::move(setup), limits_);
+    session->recover(std::move(now), std::move(checkpoints), rows.checkpoint_counter);
+    session->attach(options_.store, e.owner);
+    const std::lock_guard lock(mutex_);
+    e.info = session->published();
+    return session;
+  } catch (const SessionError& err) {
+    if (err.code() == Code::kDataLoss || err.code() == Code::kInvalidArgument ||
+        err.code() == Code::kResourceExhausted) {
+      const std::lock_guard lock(mutex_);
+      e.lost = "session '" + e.id + "': " + err.what();
+      throw SessionError(Code::kDataLoss, e.lost);
+    }
+    throw;  // a store error (kInternal): not the record's fault, try again next call
+  } catch (const std::exception& err) {
+    const std::lock_guard lock(mutex_);
+    e.lost = "session '" + e.id + "': rebuilding from the store failed: " + err.what();
+    throw SessionError(Code::kDataLoss, e.lost);
+  }
+}
+
+std::shared_ptr<Session> SessionManager::create(SessionSetup setup, const std::string& owner,
+                                                const std::string& recipe) {
   std::string id;
+  auto check_limits = [&] {
+    if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) full(limits_.max_sessions);
+    if (limits_.max_sessions_per_owner > 0) {
+      int mine = 0;
+      for (const auto& [sid, e] : sessions_) mine += e->owner == owner ? 1 : 0;
+      if (mine >= limits_.max_sessions_per_owner) owner_full(limits_.max_sessions_per_owner);
+    }
+  };
   {
     const std::lock_guard<std::mutex> lock(mutex_);
-    if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) full(limits_.max_sessions);
+    check_limits();
     id = "s-" + std::to_string(++counter_) + "-" + random_hex64();
   }
   // Building the model can take a while: not under the lock.
   auto session = std::make_shared<Session>(id, std::move(setup), limits_);
-  const std::lock_guard<std::mutex> lock(mutex_);
-  if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) full(limits_.max_sessions);
-  sessions_.emplace(id, session);
+  auto e = std::make_shared<Entry>();
+  e->id = id;
+  e->owner = owner;
+  e->session = session;
+  e->info = session->published();
+  // Written before the session is reachable (so a close() cannot race with the write).
+  if (options_.store) {
+    options_.store->create(id, owner, record::encode_recipe(owner, recipe),
+                           record::encode_snapshot(session->snapshot()),
+                           record::encode_info(owner, session->info()));
+    session->attach(options_.store, owner);
+  }
+  try {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    check_limits();
+    sessions_.emplace(id, e);
+  } catch (...) {
+    if (options_.store) options_.store->remove(id);
+    throw;
+  }
+  if (options_.store) {
+    const std::lock_guard call(e->call);
+    enforce_budget(e.get());
+  }
   return session;
 }
 
-std::shared_ptr<Session> SessionManager::get(const std::string& id) const {
+std::shared_ptr<SessionManager::Entry> SessionManager::entry(const std::string& id) const {
   const std::lock_guard<std::mutex> lock(mutex_);
   const auto it = sessions_.find(id);
-  if (it == sessions_.end()) throw SessionError(Code::kNotFound, "unknown session '" + id + "'");
+  if (it == sessions_.end()) unknown(id);
   return it->second;
 }
 
-void SessionManager::close(const std::string& id) {
-  std::shared_ptr<Session> closed;  // released after the lock, outside the table's critical section
+SessionManager::Lease SessionManager::acquire(const std::string& id, const std::string& owner) {
+  const std::shared_ptr<Entry> e = entry(id);
+  if (e->owner != owner)
+    throw SessionError(Code::kPermissionDenied, "session '" + id + "' belongs to another owner");
+  std::unique_lock call(e->call);
+  std::shared_ptr<Session> session;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (e->closed) unknown(id);
+    if (!e->lost.empty()) throw SessionError(Code::kDataLoss, e->lost);
+    session = e->session;
+    e->last_used = Clock::now();
+  }
+  if (!session) {
+    session = load(*e);
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      e->session = session;
+    }
+    enforce_budget(e.get());
+  }
+  return Lease{session, std::unique_lock<std::mutex>(session->mutex())};
+  // (the entry's call lock is released here; the session's own mutex now serialises calls, and
+  // eviction takes both, so a leased session is never evicted)
+}
+
+std::shared_ptr<Session> SessionManager::get(const std::string& id) {
+  const std::shared_ptr<Entry> e = entry(id);
+  std::unique_lock call(e->call);
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (e->closed) unknown(id);
+    if (!e->lost.empty()) throw SessionError(Code::kDataLoss, e->lost);
+    e->last_used = Clock::now();
+    if (e->session) return e->session;
+  }
+  auto session = load(*e);
+  const std::lock_guard<std::mutex> lock(mutex_);
+  e->session = session;
+  return session;
+}
+
+void SessionManager::close(const std::string& id, const std::string& owner) {
+  std::shared_ptr<Entry> closed;  // released after the lock, outside the table's critical section
   {
     const std::lock_guard<std::mutex> lock(mutex_);
     const auto it = sessions_.find(id);
-    if (it == sessions_.end()) throw SessionError(Code::kNotFound, "unknown session '" + id + "'");
+    if (it == sessions_.end()) unknown(id);
+    if (it->second->owner != owner)
+      throw SessionError(Code::kPermissionDenied, "session '" + id + "' belongs to another owner");
     closed = std::move(it->second);
+    closed->closed = true;
     sessions_.erase(it);
   }
+  // A call in flight then finds no row to update: it writes nothing.
+  if (options_.store) options_.store->remove(id);
 }
 
 std::vector<std::shared_ptr<Session>> SessionManager::list() const {
   const std::lock_guard<std::mutex> lock(mutex_);
   std::vector<std::shared_ptr<Session>> out;
   out.reserve(sessions_.size());
-  for (const auto& [id, session] : sessions_) out.push_back(session);  // std::map: sorted by id
+  for (const auto& [id, e] : sessions_)  // std::map: sorted by id
+    if (e->session) out.push_back(e->session);
+  return out;
+}
+
+std::vector<Info> SessionManager::infos(const std::string& owner) const {
+  std::vector<Info> out;
+  const std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& [id, e] : sessions_) {
+    if (e->owner != owner) continue;
+    out.push_back(e->session ? e->session->published() : e->info);
+  }
   return out;
 }
 
 int SessionManager::size() const {
   const std::lock_guard<std::mutex> lock(mutex_);
   return static_cast<int>(sessions_.size());
+}
+
+int SessionManager::resident() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  int n = 0;
+  for (const auto& [id, e] : sessions_) n += e->session ? 1 : 0;
+  return n;
+}
+
+std::size_t SessionManager::memory_bytes() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  std::size_t n = 0;
+  for (const auto& [id, e] : sessions_)
+    if (e->session) n += e->session->memory_bytes();
+  return n;
+}
+
+// Evicts least recently used resident sessions (not `keep`, whose call lock the caller holds,
+// nor any session in a call) until the estimate is within max_memory_bytes.
+void SessionManager::enforce_budget(const Entry* keep) {
+  if (!options_.store || options_.max_memory_bytes == 0) return;
+  for (;;) {
+    std::vector<std::shared_ptr<Entry>> candidates;
+    std::size_t total = 0;
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      for (const auto& [id, e] : sessions_) {
+        if (!e->session) continue;
+        total += e->session->memory_bytes();
+        if (e.get() != keep) candidates.push_back(e);
+      }
+    }
+    if (total <= options_.max_memory_bytes || candidates.empty()) return;
+    std::sort(candidates.begin(), candidates.end(),
+              [](const auto& a, const auto& b) { return a->last_used < b->last_used; });
+    bool evicted = false;
+    for (const auto& e : candidates) {
+      std::unique_lock call(e->call, std::try_to_lock);
+      if (!call.owns_lock()) continue;
+      std::shared_ptr<Session> s;
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        s = e->session;
+      }
+      if (!s) continue;
+      std::unique_lock busy(s->mutex(), std::try_to_lock);
+      if (!busy.owns_lock()) continue;
+      const std::lock_guard<std::mutex> lock(mutex_);
+      e->info = s->published();
+      e->session.reset();
+      spdlog::debug("event=evicted session={} reason=memory", e->id);
+      evicted = true;
+      break;
+    }
+    if (!evicted) return;
+  }
+}
+
+void SessionManager::evict_now() {
+  if (!options_.store) return;
+  if (options_.idle_evict_seconds > 0) {
+    const auto limit = std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(options_.idle_evict_seconds));
+    std::vector<std::shared_ptr<Entry>> idle;
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      const auto now = Clock::now();
+      for (const auto& [id, e] : sessions_)
+        if (e->session && now - e->last_used >= limit) idle.push_back(e);
+    }
+    for (const auto& e : idle) {
+      std::unique_lock call(e->call, std::try_to_lock);
+      if (!call.owns_lock()) continue;
+      std::shared_ptr<Session> s;
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        s = e->session;
+      }
+      if (!s) continue;
+      std::unique_lock busy(s->mutex(), std::try_to_lock);
+      if (!busy.owns_lock()) continue;
+      const std::lock_guard<std::mutex> lock(mutex_);
+      if (Clock::now() - e->last_used < limit) continue;
+      e->info = s->published();
+      e->session.reset();
+      spdlog::debug("event=evicted session={} reason=idle", e->id);
+    }
+  }
+  enforce_budget(nullptr);
+}
+
+void SessionManager::sweeper() {
+  std::unique_lock lock(sweep_mutex_);
+  while (!sweep_wake_.wait_for(lock, std::chrono::milliseconds(250), [this] { return stop_; })) {
+    lock.unlock();
+    try {
+      evict_now();
+    } catch (const std::exception& e) {
+      spdlog::warn("event=evict_failed error=\"{}\"", e.what());
+    }
+    lock.lock();
+  }
 }
 
 }  // namespace vortexd::session

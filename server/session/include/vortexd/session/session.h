@@ -18,9 +18,14 @@
 //   step index, the stored last step) under a new id; at most Limits::max_saved_states are kept,
 //   saving more evicts the oldest. restore(id) puts it back bit for bit; later calls then give
 //   bit-identical results.
+// - Durability (optional, store.h): a session attached to a Store writes every mutation
+//   (set_state, step, save, restore) to the store before it commits it in memory and returns;
+//   a failed write throws (kInternal, or kResourceExhausted when the disk is full) and leaves
+//   the session as it was. A retried step answered from the stored result writes nothing.
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -30,6 +35,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "vortexd/panel/loads.h"
@@ -48,6 +54,9 @@ enum class Code {
   kAborted,             ///< step index mismatch
   kCancelled,           ///< the caller cancelled (deadline); the session is unchanged
   kInternal,            ///< the solver failed (did not converge); the session is unchanged
+  kDataLoss,            ///< the session's stored record is corrupt or truncated
+  kUnauthenticated,     ///< missing or unknown credentials (daemon)
+  kPermissionDenied,    ///< another owner's session, or no such session, when authenticated
 };
 
 class SessionError : public std::runtime_error {
@@ -66,6 +75,7 @@ struct Limits {
   int max_saved_states = 16;      ///< per session
   int max_message_bytes = 64 << 20;
   int solver_threads = 0;         ///< default Options::solver.threads for new sessions
+  int max_sessions_per_owner = 0; ///< 0 = only max_sessions
 };
 
 /// A deformation mode: displacement per node (per surface, body frame), m per unit amplitude.
@@ -136,6 +146,17 @@ struct BodyFields {
 /// Returns true when the caller has given up (deadline passed, call cancelled).
 using CancelCheck = std::function<bool()>;
 
+/// Everything of a session that changes in time (its "now", and each checkpoint): the panel
+/// State, mode amplitudes per body, the stored answer of the last step and its dt.
+struct SessionSnapshot {
+  panel::State state;
+  std::vector<std::vector<double>> amplitudes;  ///< [body][mode]
+  std::optional<StepResult> last_step;
+  double last_dt = 0.0;
+};
+
+class Store;
+
 class Session {
  public:
   /// Builds the model (validating every surface), the solver and the initial state (t = 0, bodies
@@ -175,13 +196,30 @@ class Session {
   void restore(const std::string& checkpoint_id, bool discard);
   int saved_states() const { return static_cast<int>(checkpoints_.size()); }
 
+  /// Attaches the store every later mutation is written to (before it commits), with the
+  /// owner recorded next to it; null = none.
+  void attach(Store* store, std::string owner) {
+    store_ = store;
+    owner_ = std::move(owner);
+  }
+  /// Replaces now, the checkpoints (oldest first; beyond max_saved_states the oldest are
+  /// dropped) and the checkpoint counter with records read back from the store, after checking
+  /// them against the model. Throws kDataLoss naming what does not fit; then nothing changed.
+  void recover(SessionSnapshot now, std::deque<std::pair<std::string, SessionSnapshot>> checkpoints,
+               std::uint64_t checkpoint_counter);
+  const SessionSnapshot& snapshot() const { return now_; }
+  std::uint64_t checkpoint_counter() const { return checkpoint_counter_; }
+  /// Estimated resident bytes (state, checkpoints, the solver's influence cache); as of the
+  /// last completed call, safe without mutex().
+  std::size_t memory_bytes() const { return memory_bytes_.load(); }
+
  private:
-  struct Snapshot {
-    panel::State state;
-    std::vector<std::vector<double>> amplitudes;  ///< [body][mode]
-    std::optional<StepResult> last_step;
-    double last_dt = 0.0;
-  };
+  using Snapshot = SessionSnapshot;
+  void check_snapshot(const Snapshot& s, const std::string& what) const;
+  Info info_of(const Snapshot& s, int saved_states) const;
+  /// Writes a mutation to the store (no-op without one) before the caller commits it.
+  void persist(const Snapshot* now, const Snapshot* now_after, const std::string* add_id,
+               std::vector<std::string> drop, std::uint64_t counter, int saved_after);
   std::string id_;
   std::string label_;
   Limits limits_;
@@ -191,31 +229,97 @@ class Session {
   std::deque<std::pair<std::string, Snapshot>> checkpoints_;
   std::uint64_t checkpoint_counter_ = 0;
   mutable std::mutex mutex_;
+  Store* store_ = nullptr;
+  std::string owner_;
   void publish();
   mutable std::mutex published_mutex_;
   Info published_;
+  std::atomic<std::size_t> memory_bytes_{0};
+};
+
+/// Rebuilds the SessionSetup of a stored session from its recipe (the bytes the creator handed
+/// to SessionManager::create; the daemon stores the CreateSessionRequest). Throws SessionError.
+using Rebuild = std::function<SessionSetup(const std::string& recipe)>;
+
+struct ManagerOptions {
+  Store* store = nullptr;       ///< not owned; null = sessions live in memory only
+  Rebuild rebuild;              ///< required with a store
+  double idle_evict_seconds = 0;   ///< > 0 (store only): drop sessions idle that long from memory
+  std::size_t max_memory_bytes = 0;  ///< > 0 (store only): evict least recently used above it
 };
 
 /// Owns the sessions; thread-safe.
+///
+/// Without a store this is a table of sessions in memory. With a store (store.h):
+/// - create() writes the new session (owner, recipe, initial snapshot) before it returns;
+///   close() deletes it from the store.
+/// - The constructor recovers every stored session: reads its records, rebuilds it (recipe ->
+///   Rebuild -> Session) and puts its snapshot and checkpoints back; a session whose records are
+///   corrupt, truncated or do not fit its model stays listed and answers kDataLoss on every
+///   call except close(); the others are served as usual.
+/// - A session may be evicted from memory (idle longer than idle_evict_seconds, or the least
+///   recently used while the estimated memory exceeds max_memory_bytes; never one in a call):
+///   it stays in the store and is rebuilt, bit for bit, by its next acquire().
+/// - Owners: every session has the owner given to create(); acquire(id, owner) of another
+///   owner's session is kPermissionDenied (the daemon answers an unknown id the same way when
+///   it authenticates callers). max_sessions counts sessions in memory and in the store.
 class SessionManager {
  public:
-  explicit SessionManager(Limits limits);
+  explicit SessionManager(Limits limits, ManagerOptions options = {});
+  ~SessionManager();
+  SessionManager(const SessionManager&) = delete;
+  SessionManager& operator=(const SessionManager&) = delete;
   const Limits& limits() const { return limits_; }
+  bool durable() const { return options_.store != nullptr; }
 
-  /// kResourceExhausted when max_sessions are open.
-  std::shared_ptr<Session> create(SessionSetup setup);
-  /// kNotFound for an unknown id.
-  std::shared_ptr<Session> get(const std::string& id) const;
-  /// kNotFound for an unknown id. A call in flight on the session finishes on its own copy.
-  void close(const std::string& id);
+  /// A session locked for one call: the lock serialises calls on the session.
+  struct Lease {
+    std::shared_ptr<Session> session;
+    std::unique_lock<std::mutex> lock;
+    Session* operator->() const { return session.get(); }
+  };
+
+  /// kResourceExhausted when max_sessions (or the owner's max_sessions_per_owner) are open;
+  /// with a store, errors of the store write (kInternal, kResourceExhausted).
+  std::shared_ptr<Session> create(SessionSetup setup, const std::string& owner = "",
+                                  const std::string& recipe = "");
+  /// The session, locked. kNotFound for an unknown id, kPermissionDenied for another owner's,
+  /// kDataLoss when its records are corrupt (or the rebuild from the store fails).
+  Lease acquire(const std::string& id, const std::string& owner = "");
+  /// acquire() without the owner check and the lock (the caller locks session->mutex()).
+  std::shared_ptr<Session> get(const std::string& id);
+  /// Owner check as acquire(); also closes a session that answers kDataLoss. A call in flight
+  /// on the session finishes (and then writes nothing to the store).
+  void close(const std::string& id, const std::string& owner = "");
+  /// Sessions in memory (for tests).
   std::vector<std::shared_ptr<Session>> list() const;
+  /// Info of every session of `owner` (in memory or evicted), sorted by id; sessions that
+  /// answer kDataLoss show their id and label only.
+  std::vector<Info> infos(const std::string& owner) const;
+  /// Sessions in memory and in the store.
   int size() const;
+  /// Sessions currently in memory, and their estimated bytes.
+  int resident() const;
+  std::size_t memory_bytes() const;
+  /// One eviction pass (the background thread calls it every second; tests call it directly).
+  void evict_now();
 
  private:
+  struct Entry;
+  std::shared_ptr<Entry> entry(const std::string& id) const;
+  std::shared_ptr<Session> load(Entry& e);  // e.call locked
+  void enforce_budget(const Entry* keep);
+  void sweeper();
+
   Limits limits_;
+  ManagerOptions options_;
   mutable std::mutex mutex_;
-  std::map<std::string, std::shared_ptr<Session>> sessions_;
+  std::map<std::string, std::shared_ptr<Entry>> sessions_;
   std::uint64_t counter_ = 0;
+  std::mutex sweep_mutex_;
+  std::condition_variable sweep_wake_;
+  bool stop_ = false;
+  std::thread sweep_thread_;
 };
 
 }  // namespace vortexd::session

@@ -1,0 +1,42 @@
+// Authentication of callers by bearer token, and the listening-address policy.
+//
+// Contract
+// - A token file has one "owner token" pair per line; blank lines and lines starting with '#'
+//   are ignored. Owner: 1..64 of [A-Za-z0-9._@-]; token: 16..512 printable ASCII characters
+//   without spaces. Tokens are unique (an owner may have several). load() throws
+//   std::runtime_error naming the file and line for anything else, and when the file has no
+//   token at all (a daemon with --auth-tokens must never accept everyone).
+// - owner_of(header) takes the value of the "authorization" metadata and answers the owner for
+//   "Bearer <token>" (scheme case-insensitive, one space) with a known token, nullopt otherwise.
+//   The comparison reads every stored token in full (constant time in the token's bytes), so
+//   response times do not reveal how much of a guess was right.
+// - is_loopback(address): true when the host of host:port is localhost, 127.0.0.0/8 or ::1
+//   (bracketed or not). Any other host, including 0.0.0.0 and [::], is remote.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace vortexd::daemon {
+
+class TokenTable {
+ public:
+  static TokenTable load(const std::string& path);
+  /// From text in the file's format; `name` is used in error messages.
+  static TokenTable parse(const std::string& text, const std::string& name);
+
+  std::optional<std::string> owner_of(std::string_view authorization) const;
+  std::size_t size() const { return entries_.size(); }
+  /// Distinct owners, sorted.
+  std::vector<std::string> owners() const;
+
+ private:
+  std::vector<std::pair<std::string, std::string>> entries_;  ///< token, owner
+};
+
+bool is_loopback(const std::string& address);
+
+}  // namespace vortexd::daemon

@@ -1,0 +1,364 @@
+// Durability of the session layer: the record format (round trip bit for bit, every corruption
+// and truncation detected), the SQLite store, recovery of sessions that then continue
+// bit-identically, idle and memory-budget eviction, owners, and DATA_LOSS for one corrupt
+// session while the others are served.
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <thread>
+
+#include "convert.h"
+#include "service.h"
+#include "vortexd/session/record.h"
+#include "vortexd/session/session.h"
+#include "vortexd/session/store.h"
+
+namespace {
+
+namespace session = vortexd::session;
+namespace record = vortexd::session::record;
+namespace v1 = vortexd::v1;
+using session::Code;
+using session::SessionError;
+using session::SessionManager;
+using session::Store;
+
+/// A fresh directory under the build's temp dir, removed at the end.
+struct TempDir {
+  std::string path;
+  TempDir() {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "vortexd-durability-XXXXXX").string();
+    path = mkdtemp(tmpl.data());
+  }
+  ~TempDir() { std::filesystem::remove_all(path); }
+};
+
+v1::CreateSessionRequest wing_request(const std::string& label, bool with_mode = false) {
+  v1::CreateSessionRequest r;
+  auto* body = r.add_bodies();
+  body->set_name("wing");
+  auto* wing = body->add_surfaces()->mutable_wing();
+  wing->mutable_airfoil()->set_naca("2412");
+  wing->set_airfoil_panels(12);
+  wing->set_spanwise_panels(6);
+  wing->set_span(4);
+  wing->set_root_chord(1);
+  if (with_mode) {
+    auto* mode = body->add_modes();
+    mode->set_name("steer");
+    mode->set_steering_scale(0.2);
+  }
+  r.mutable_wake()->set_max_rows(12);
+  r.set_label(label);
+  return r;
+}
+
+session::Limits limits() {
+  session::Limits l;
+  l.solver_threads = 1;
+  l.max_saved_states = 4;
+  return l;
+}
+
+session::ManagerOptions with_store(Store& store) {
+  session::ManagerOptions o;
+  o.store = &store;
+  o.rebuild = vortexd::daemon::rebuild_from_request(limits());
+  return o;
+}
+
+std::shared_ptr<session::Session> create(SessionManager& m, const v1::CreateSessionRequest& r,
+                                         const std::string& owner = "") {
+  return m.create(vortexd::daemon::to_setup(r, m.limits()), owner, r.SerializeAsString());
+}
+
+session::StateUpdate flight(int k) {
+  session::StateUpdate u;
+  u.wind = vortexd::panel::Vector3(20.0 + 0.1 * k, 0.5 * std::sin(0.3 * k), 2.0);
+  session::BodyUpdate b;
+  b.body = "wing";
+  b.velocity = vortexd::panel::Vector3(0, 0, 0.2 * std::cos(0.2 * k));
+  b.angular_velocity = vortexd::panel::Vector3(0.05, 0.02 * k, 0);
+  u.bodies.push_back(b);
+  return u;
+}
+
+/// k steps of the schedule from the session's current index, with SetState before each.
+void advance(SessionManager& m, const std::string& id, int steps, const std::string& owner = "") {
+  for (int i = 0; i < steps; ++i) {
+    auto lease = m.acquire(id, owner);
+    const auto k = lease->info().step_index;
+    lease->set_state(flight(static_cast<int>(k)));
+    lease->step(0.02 + 0.001 * static_cast<double>(k % 3), k);
+  }
+}
+
+/// A snapshot as record bytes without the solver's wall times (which differ from run to run):
+/// equal bytes = bit-identical state, amplitudes, last answer.
+std::string bits_of(session::SessionSnapshot s) {
+  if (s.last_step) {
+    auto& t = s.last_step->summary;
+    t.assembly_seconds = t.solve_seconds = t.wake_seconds = t.total_seconds = 0;
+  }
+  return record::encode_snapshot(s);
+}
+
+std::string bits(SessionManager& m, const std::string& id) {
+  auto lease = m.acquire(id);
+  return bits_of(lease->snapshot());
+}
+
+template <class F>
+Code code_of(F&& f) {
+  try {
+    f();
+  } catch (const SessionError& e) {
+    return e.code();
+  }
+  ADD_FAILURE() << "no SessionError";
+  return Code::kInternal;
+}
+
+void sql(const std::string& db, const std::string& statement) {
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
+  char* error = nullptr;
+  const int rc = sqlite3_exec(h, statement.c_str(), nullptr, nullptr, &error);
+  EXPECT_EQ(rc, SQLITE_OK) << (error ? error : "");
+  sqlite3_free(error);
+  sqlite3_close(h);
+}
+
+}  // namespace
+
+TEST(Durability, RecordLayoutMatchesEngineTypes) {
+  // record.cpp writes these members one by one: a new member must be added there (and
+  // kFormatVersion bumped). This test fails when the size of a type changes.
+  EXPECT_EQ(sizeof(vortexd::panel::State), 184u) << "panel::State changed: update record.cpp";
+  EXPECT_EQ(sizeof(vortexd::panel::BodyState), 160u) << "panel::BodyState changed: update record.cpp";
+  EXPECT_EQ(sizeof(vortexd::panel::WakeState), 64u) << "panel::WakeState changed: update record.cpp";
+  EXPECT_EQ(sizeof(vortexd::panel::BodyLoads), 264u) << "panel::BodyLoads changed: update record.cpp";
+  EXPECT_EQ(sizeof(vortexd::panel::SolveSummary), 96u) << "panel::SolveSummary changed: update record.cpp";
+  EXPECT_EQ(sizeof(session::SessionSnapshot), 392u)
+      << "SessionSnapshot changed: update record.cpp";
+}
+
+TEST(Durability, RecordRoundTripIsBitIdenticalAndEveryCorruptionIsDataLoss) {
+  SessionManager m(limits());
+  const auto s = create(m, wing_request("rt", true));
+  advance(m, s->id(), 6);
+  {
+    auto lease = m.acquire(s->id());
+    session::StateUpdate u;
+    session::BodyUpdate b;
+    b.body = "wing";
+    b.mode_amplitudes["steer"] = 0.3;
+    u.bodies.push_back(b);
+    lease->set_state(u);
+  }
+  advance(m, s->id(), 2);
+  const std::string bytes = bits(m, s->id());
+  const session::SessionSnapshot back = record::decode_snapshot(bytes);
+  EXPECT_TRUE(record::encode_snapshot(back) == bytes);
+  ASSERT_TRUE(back.last_step.has_value());
+  EXPECT_EQ(back.state.step_index, 8);
+  EXPECT_EQ(back.amplitudes.at(0).at(0), 0.3);
+  EXPECT_FALSE(back.state.wakes.empty());
+
+  // Every single-byte flip and every truncation is detected (checksum, lengths).
+  int flips = 0;
+  for (std::size_t i = 0; i < bytes.size(); i += 1 + bytes.size() / 3000) {
+    std::string bad = bytes;
+    bad[i] = static_cast<char>(bad[i] ^ 0x5a);
+    EXPECT_EQ(code_of([&] { record::decode_snapshot(bad); }), Code::kDataLoss) << "flip at " << i;
+    ++flips;
+  }
+  for (std::size_t n = 0; n < bytes.size(); n += 1 + bytes.size() / 500)
+    EXPECT_EQ(code_of([&] { record::decode_snapshot(bytes.substr(0, n)); }), Code::kDataLoss) << n;
+  EXPECT_GT(flips, 500);
+  // Wrong kind, and an info record read back.
+  EXPECT_EQ(code_of([&] { record::decode_info(bytes); }), Code::kDataLoss);
+  const auto info = record::decode_info(record::encode_info("alice", s->info()));
+  EXPECT_EQ(info.owner, "alice");
+  EXPECT_EQ(info.info.id, s->id());
+  EXPECT_EQ(record::crc32("123456789"), 0xCBF43926u);  // the standard check value
+}
+
+TEST(Durability, RecoveredSessionsContinueBitIdentically) {
+  TempDir dir;
+  // Reference: the same calls on a session that never went through the store.
+  SessionManager reference(limits());
+  const auto r = create(reference, wing_request("a"));
+  advance(reference, r->id(), 5);
+  std::string cp_ref;
+  {
+    auto lease = reference.acquire(r->id());
+    cp_ref = lease->save();
+  }
+  advance(reference, r->id(), 4);
+  {
+    auto lease = reference.acquire(r->id());
+    lease->restore(cp_ref, false);
+  }
+  advance(reference, r->id(), 6);
+
+  std::string id, cp;
+  {
+    Store store(dir.path);
+    SessionManager m(limits(), with_store(store));
+    id = create(m, wing_request("a"), "alice")->id();
+    advance(m, id, 5, "alice");
+    cp = m.acquire(id, "alice")->save();
+    advance(m, id, 4, "alice");
+  }  // "crash": everything in memory is gone
+  {
+    Store store(dir.path);
+    SessionManager m(limits(), with_store(store));
+    ASSERT_EQ(m.size(), 1);
+    EXPECT_EQ(m.infos("alice").at(0).step_index, 9u);
+    EXPECT_EQ(m.infos("alice").at(0).saved_states, 1);
+    EXPECT_EQ(code_of([&] { m.acquire(id, "bob"); }), Code::kPermissionDenied);
+    m.acquire(id, "alice")->restore(cp, false);
+  }
+  Store store(dir.path);
+  SessionManager m(limits(), with_store(store));
+  {
+    auto lease = m.acquire(id, "alice");
+    EXPECT_EQ(lease->info().step_index, 5u);
+    // The retry of the last step before the save is still answered from the stored result.
+    const auto replay = lease->step(0.02 + 0.001 * (4 % 3), 4);
+    EXPECT_TRUE(replay.replayed);
+  }
+  for (int i = 0; i < 6; ++i) {
+    auto lease = m.acquire(id, "alice");
+    const auto k = lease->info().step_index;
+    lease->set_state(flight(static_cast<int>(k)));
+    lease->step(0.02 + 0.001 * static_cast<double>(k % 3), k);
+  }
+  auto a = m.acquire(id, "alice");
+  auto b = reference.acquire(r->id());
+  EXPECT_TRUE(bits_of(a->snapshot()) == bits_of(b->snapshot())) << "recovered session diverged";
+  const auto la = a->loads(), lb = b->loads();
+  EXPECT_EQ(std::memcmp(&la.loads[0].wind, &lb.loads[0].wind, sizeof la.loads[0].wind), 0);
+  EXPECT_EQ(la.loads[0].force, lb.loads[0].force);
+}
+
+TEST(Durability, IdleAndMemoryEvictionBringSessionsBack) {
+  TempDir dir;
+  Store store(dir.path);
+  auto options = with_store(store);
+  options.idle_evict_seconds = 0.05;
+  SessionManager m(limits(), options);
+  const std::string a = create(m, wing_request("a"))->id();
+  const std::string b = create(m, wing_request("b"))->id();
+  advance(m, a, 3);
+  advance(m, b, 3);
+  const std::string a_bits = bits(m, a);
+  EXPECT_EQ(m.resident(), 2);
+  std::this_thread::sleep_for(std::chrono::milliseconds(120));
+  m.evict_now();
+  EXPECT_EQ(m.resident(), 0);
+  EXPECT_EQ(m.size(), 2);
+  EXPECT_EQ(m.infos("").size(), 2u);  // listed while evicted
+  EXPECT_EQ(m.infos("").at(0).step_index, 3u);
+  EXPECT_TRUE(bits(m, a) == a_bits);  // rebuilt from the store, bit for bit
+  EXPECT_EQ(m.resident(), 1);
+  advance(m, a, 2);
+
+}
+
+TEST(Durability, MemoryBudgetKeepsAtMostWhatFits) {
+  TempDir dir;
+  Store store(dir.path);
+  // Measure one session, then run with a budget of 1.5 of them.
+  std::size_t one = 0;
+  {
+    SessionManager probe(limits());
+    const auto s = create(probe, wing_request("p"));
+    advance(probe, s->id(), 2);
+    one = probe.memory_bytes();
+  }
+  auto options = with_store(store);
+  options.max_memory_bytes = one + one / 2;
+  SessionManager m(limits(), options);
+  std::vector<std::string> ids;
+  for (int i = 0; i < 3; ++i) {
+    ids.push_back(create(m, wing_request("s" + std::to_string(i)))->id());
+    advance(m, ids.back(), 2);
+  }
+  m.evict_now();
+  EXPECT_EQ(m.resident(), 1);
+  EXPECT_LE(m.memory_bytes(), options.max_memory_bytes);
+  for (const auto& id : ids) advance(m, id, 1);  // each comes back (evicting another)
+  for (const auto& id : ids) EXPECT_EQ(m.infos("").size(), 3u) << id;
+}
+
+TEST(Durability, CorruptSessionIsDataLossAndTheOthersAreServed) {
+  TempDir dir;
+  std::vector<std::string> ids;
+  {
+    Store store(dir.path);
+    SessionManager m(limits(), with_store(store));
+    for (int i = 0; i < 4; ++i) {
+      ids.push_back(create(m, wing_request("c" + std::to_string(i)))->id());
+      advance(m, ids.back(), 2);
+    }
+    m.acquire(ids[3])->save();
+  }
+  const std::string db = dir.path + "/sessions.db";
+  // 0: a changed byte in its state; 1: a truncated recipe; 2: intact; 3: a changed byte in its
+  // checkpoint.
+  sql(db, "UPDATE sessions SET now = substr(now, 1, 100) || x'00' || substr(now, 102) WHERE id = '" + ids[0] + "'");
+  sql(db, "UPDATE sessions SET recipe = substr(recipe, 1, length(recipe) - 9) WHERE id = '" + ids[1] + "'");
+  sql(db, "UPDATE checkpoints SET snapshot = substr(snapshot, 1, 200) || x'ff' || substr(snapshot, 202) WHERE session_id = '" +
+              ids[3] + "'");
+  Store store(dir.path);
+  SessionManager m(limits(), with_store(store));
+  EXPECT_EQ(m.size(), 4);
+  EXPECT_EQ(code_of([&] { m.acquire(ids[0]); }), Code::kDataLoss);
+  EXPECT_EQ(code_of([&] { m.acquire(ids[1]); }), Code::kDataLoss);
+  EXPECT_EQ(code_of([&] { m.acquire(ids[3]); }), Code::kDataLoss);
+  try {
+    m.acquire(ids[0]);
+  } catch (const SessionError& e) {
+    EXPECT_NE(std::string(e.what()).find(ids[0]), std::string::npos) << e.what();
+  }
+  advance(m, ids[2], 3);  // the intact one is served
+  EXPECT_EQ(m.infos("").size(), 4u);
+  m.close(ids[0]);  // a lost session can be closed
+  EXPECT_EQ(m.size(), 3);
+  EXPECT_EQ(code_of([&] { m.acquire(ids[0]); }), Code::kNotFound);
+}
+
+TEST(Durability, OwnersAndPerOwnerLimit) {
+  TempDir dir;
+  Store store(dir.path);
+  auto l = limits();
+  l.max_sessions_per_owner = 2;
+  SessionManager m(l, [&] {
+    session::ManagerOptions o;
+    o.store = &store;
+    o.rebuild = vortexd::daemon::rebuild_from_request(l);
+    return o;
+  }());
+  const auto a = create(m, wing_request("a"), "alice");
+  create(m, wing_request("a2"), "alice");
+  EXPECT_EQ(code_of([&] { create(m, wing_request("a3"), "alice"); }), Code::kResourceExhausted);
+  const auto b = create(m, wing_request("b"), "bob");
+  EXPECT_EQ(code_of([&] { m.acquire(a->id(), "bob"); }), Code::kPermissionDenied);
+  EXPECT_EQ(code_of([&] { m.close(a->id(), "bob"); }), Code::kPermissionDenied);
+  EXPECT_EQ(m.infos("alice").size(), 2u);
+  EXPECT_EQ(m.infos("bob").size(), 1u);
+  m.close(b->id(), "bob");
+  EXPECT_EQ(m.size(), 2);
+}
+
+TEST(Durability, SecondDaemonOnTheSameDirectoryIsRefused) {
+  TempDir dir;
+  Store first(dir.path);
+  EXPECT_THROW(Store second(dir.path), std::runtime_error);
+}
