@@ -80,7 +80,7 @@ SessionManager::SessionManager(Limits limits, ManagerOptions options)
         throw SessionError(Code::kDataLoss, "stored record: the info names another session or owner");
       e->info = std::move(stored.info);
     } catch (const SessionError& err) {
-      e->lost = "session '" + row.id + "': " + err.what();
+      e->lost = "session '" + row.id + "': the info: " + err.what();
     }
     counter_ = std::max(counter_, counter_of(row.id));
     sessions_.emplace(row.id, std::move(e));
@@ -121,12 +121,21 @@ SessionManager::~SessionManager() {
 std::shared_ptr<Session> SessionManager::load(Entry& e) {
   try {
     Store::Loaded rows = options_.store->load(e.id);
-    const record::Recipe recipe = record::decode_recipe(rows.recipe);
+    // Each record decoded with its name in the message.
+    auto named = [](const std::string& what, auto&& decode) {
+      try {
+        return decode();
+      } catch (const SessionError& err) {
+        throw SessionError(err.code(), what + ": " + err.what());
+      }
+    };
+    const record::Recipe recipe = named("the recipe", [&] { return record::decode_recipe(rows.recipe); });
     if (recipe.owner != e.owner)
       throw SessionError(Code::kDataLoss, "stored record: the recipe names another owner");
-    SessionSnapshot now = record::decode_snapshot(rows.now);
+    SessionSnapshot now = named("the state", [&] { return record::decode_snapshot(rows.now); });
     std::deque<std::pair<std::string, SessionSnapshot>> checkpoints;
-    for (auto& [cp, bytes] : rows.checkpoints) checkpoints.emplace_back(cp, record::decode_snapshot(bytes));
+    for (auto& [cp, bytes] : rows.checkpoints)
+      checkpoints.emplace_back(cp, named("checkpoint '" + cp + "'", [&] { return record::decode_snapshot(bytes); }));
     SessionSetup setup;
     try {
       setup = options_.rebuild(recipe.bytes);

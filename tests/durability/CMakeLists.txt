@@ -6,3 +6,17 @@ if(TARGET vortexd_service AND TARGET vortexd)
   target_link_libraries(test_durability PRIVATE vortexd_service vortexd::session SQLite::SQLite3 GTest::gtest_main)
   gtest_discover_tests(test_durability DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
+if(TARGET vortexd)
+  # >= 20 SIGKILLs at random moments (about 15 s); more with tests/durability/soak.sh.
+  add_test(NAME Durability.CrashKill
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crash_test.py --vortexd $<TARGET_FILE:vortexd> --kills 25)
+  add_test(NAME Durability.CorruptSessionIsDataLoss
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/corruption_test.py --vortexd $<TARGET_FILE:vortexd>)
+  set_tests_properties(Durability.CrashKill Durability.CorruptSessionIsDataLoss PROPERTIES TIMEOUT 180)
+endif()
+if(TARGET vortexd_service)
+  # Not a test: prints the cost of persistence per Step (see the file's header).
+  add_executable(bench_persistence bench_persistence.cpp)
+  target_link_libraries(bench_persistence PRIVATE vortexd_service vortexd::session)
+  target_compile_definitions(bench_persistence PRIVATE VORTEXD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
