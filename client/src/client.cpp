@@ -22,7 +22,19 @@ struct Connection {
   std::unique_ptr<v1::Aerodynamics::Stub> stub;
 
   explicit Connection(ClientOptions o) : options(std::move(o)) {
-    channel = grpc::CreateChannel(options.address, grpc::InsecureChannelCredentials());
+    if (options.client_certificate.empty() != options.client_key.empty())
+      throw std::invalid_argument("vortexd::client: client_certificate and client_key go together (mutual TLS)");
+    if (options.token.find_first_of(" \t\r\n") != std::string::npos)
+      throw std::invalid_argument("vortexd::client: token must not contain whitespace");
+    std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
+    if (options.tls || !options.root_certificates.empty() || !options.client_certificate.empty()) {
+      grpc::SslCredentialsOptions ssl;
+      ssl.pem_root_certs = options.root_certificates;
+      ssl.pem_cert_chain = options.client_certificate;
+      ssl.pem_private_key = options.client_key;
+      credentials = grpc::SslCredentials(ssl);
+    }
+    channel = grpc::CreateChannel(options.address, credentials);
     stub = v1::Aerodynamics::NewStub(channel);
   }
 
@@ -36,6 +48,7 @@ struct Connection {
     for (int attempt = 0;; ++attempt) {
       grpc::ClientContext ctx;
       ctx.set_deadline(std::chrono::system_clock::now() + options.deadline);
+      if (!options.token.empty()) ctx.AddMetadata("authorization", "Bearer " + options.token);
       Reply reply;
       const grpc::Status status = rpc(&ctx, &reply);
       if (status.ok()) return reply;

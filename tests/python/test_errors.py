@@ -158,7 +158,8 @@ EXPECTED = {
     "ABORTED": vortexd.Aborted, "FAILED_PRECONDITION": vortexd.FailedPrecondition,
     "RESOURCE_EXHAUSTED": vortexd.ResourceExhausted, "UNAVAILABLE": vortexd.Unavailable,
     "DEADLINE_EXCEEDED": vortexd.DeadlineExceeded, "CANCELLED": vortexd.Cancelled,
-    "INTERNAL": vortexd.Internal,
+    "INTERNAL": vortexd.Internal, "DATA_LOSS": vortexd.DataLoss,
+    "UNAUTHENTICATED": vortexd.Unauthenticated, "PERMISSION_DENIED": vortexd.PermissionDenied,
 }
 
 

@@ -17,8 +17,9 @@ exception per status code), :mod:`vortexd.types` (result dataclasses), :mod:`vor
 :mod:`vortexd.daemon` (a local daemon child process), :mod:`vortexd.v1` (generated stubs).
 """
 from .client import DEFAULT_ADDRESS, Client, Session
-from .errors import (Aborted, Cancelled, DeadlineExceeded, FailedPrecondition, Internal,
-                     InvalidArgument, NotFound, ResourceExhausted, Unavailable, VortexdError)
+from .errors import (Aborted, Cancelled, DataLoss, DeadlineExceeded, FailedPrecondition, Internal,
+                     InvalidArgument, NotFound, PermissionDenied, ResourceExhausted, Unauthenticated,
+                     Unavailable, VortexdError)
 from .specs import Reference, SolverOptions, WakeOptions, body, mesh, wing
 from .types import (BodyState, Checkpoint, Coefficients, Loads, LoadsSnapshot, PanelFields,
                     ServerInfo, SessionInfo, SolverSummary, StepResult, WakeGeometry)
@@ -30,6 +31,7 @@ __all__ = [
     "Client", "Session", "DEFAULT_ADDRESS",
     "VortexdError", "InvalidArgument", "NotFound", "Aborted", "FailedPrecondition",
     "ResourceExhausted", "Unavailable", "DeadlineExceeded", "Cancelled", "Internal",
+    "DataLoss", "Unauthenticated", "PermissionDenied",
     "wing", "mesh", "body", "Reference", "SolverOptions", "WakeOptions",
     "BodyState", "Checkpoint", "Coefficients", "Loads", "LoadsSnapshot", "PanelFields",
     "ServerInfo", "SessionInfo", "SolverSummary", "StepResult", "WakeGeometry", "pb",

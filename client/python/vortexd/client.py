@@ -27,6 +27,10 @@ Contract
   After the last attempt the :class:`~vortexd.errors.Unavailable` error is raised.
 - Thread-safety: a Client may be shared between threads; a Session must be used by one thread
   at a time.
+- Security: ``token=`` sends the metadata ``authorization: Bearer <token>`` with every call
+  (a daemon with ``--auth-tokens``). TLS: ``root_certificates=`` (PEM bytes of the CA that
+  signed the daemon's certificate; ``tls=True`` alone uses gRPC's default roots), plus
+  ``private_key=`` and ``certificate_chain=`` (PEM bytes) for mutual TLS.
 - Bit identity: requests carry the caller's doubles unchanged and results are the server's
   doubles unchanged, so the same calls give the same bits as the C++ client.
 """
@@ -76,13 +80,20 @@ class Client:
     each retry. ``max_message_bytes``: largest message sent or received (the daemon's default
     is 64 MiB; gRPC's own client default, 4 MiB, is too small for wake geometry).
     ``channel``: use this grpc.Channel instead of creating one (the Client then does not close
-    it). Usable as a context manager that closes the channel.
+    it). ``token``: bearer token sent with every call. ``tls``, ``root_certificates``,
+    ``private_key``, ``certificate_chain``: TLS (see the module docstring); TLS is on when
+    ``tls`` is true or any of the three is given. Usable as a context manager that closes the
+    channel.
     """
 
     def __init__(self, address: str = DEFAULT_ADDRESS, *, deadline: float = 30.0,
                  retries: int = 3, retry_backoff: float = 0.05,
                  max_message_bytes: int = 64 << 20,
-                 channel: Optional[grpc.Channel] = None) -> None:
+                 channel: Optional[grpc.Channel] = None,
+                 token: Optional[str] = None, tls: bool = False,
+                 root_certificates: Optional[bytes] = None,
+                 private_key: Optional[bytes] = None,
+                 certificate_chain: Optional[bytes] = None) -> None:
         if not deadline > 0:
             raise ValueError(f"deadline = {deadline}: must be > 0 (seconds)")
         if retries < 0:
@@ -93,12 +104,25 @@ class Client:
         self.deadline = float(deadline)
         self.retries = int(retries)
         self.retry_backoff = float(retry_backoff)
+        if (private_key is None) != (certificate_chain is None):
+            raise ValueError("private_key and certificate_chain go together (mutual TLS)")
+        if token is not None and (not token or any(c.isspace() for c in token)):
+            raise ValueError("token: must be non-empty without whitespace")
+        # Only with a token: the call keeps its plain signature (request, timeout) otherwise.
+        self._call_kwargs = {"metadata": (("authorization", f"Bearer {token}"),)} if token else {}
         self._owns_channel = channel is None
         if channel is None:
-            channel = grpc.insecure_channel(address, options=[
+            options = [
                 ("grpc.max_receive_message_length", int(max_message_bytes)),
                 ("grpc.max_send_message_length", int(max_message_bytes)),
-            ])
+            ]
+            if tls or root_certificates or private_key or certificate_chain:
+                credentials = grpc.ssl_channel_credentials(
+                    root_certificates=root_certificates, private_key=private_key,
+                    certificate_chain=certificate_chain)
+                channel = grpc.secure_channel(address, credentials, options=options)
+            else:
+                channel = grpc.insecure_channel(address, options=options)
         self.channel: grpc.Channel = channel
         self._stub = pb_grpc.AerodynamicsStub(channel)
         self._closed = False
@@ -121,7 +145,7 @@ class Client:
         attempt = 0
         while True:
             try:
-                return method(request, timeout=timeout)
+                return method(request, timeout=timeout, **self._call_kwargs)
             except grpc.RpcError as e:
                 code = e.code() if hasattr(e, "code") else None
                 if attempt > 0 and ok_on_retry is not None and code == ok_on_retry:

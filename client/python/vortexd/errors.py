@@ -24,6 +24,11 @@ Contract
   Cancelled               CANCELLED              the call was cancelled (e.g. the client was
                                                  closed while it was in flight)
   Internal                INTERNAL               a server-side failure (solver, loads)
+  DataLoss                DATA_LOSS              the session's stored records are corrupt
+                                                 (daemon with --data-dir); other sessions work
+  Unauthenticated         UNAUTHENTICATED        missing or unknown bearer token
+  PermissionDenied        PERMISSION_DENIED      another owner's session, or no such session,
+                                                 when the daemon authenticates callers
   ======================  =====================  ============================================
 
   Any other status code raises :class:`VortexdError` itself.
@@ -40,7 +45,7 @@ import grpc
 __all__ = [
     "VortexdError", "InvalidArgument", "NotFound", "Aborted", "FailedPrecondition",
     "ResourceExhausted", "Unavailable", "DeadlineExceeded", "Cancelled", "Internal",
-    "error_class", "from_rpc_error",
+    "DataLoss", "Unauthenticated", "PermissionDenied", "error_class", "from_rpc_error",
 ]
 
 
@@ -108,9 +113,25 @@ class Internal(VortexdError):
     status = grpc.StatusCode.INTERNAL
 
 
+class DataLoss(VortexdError):
+    """The session's stored records are corrupt or truncated (its data is lost)."""
+    status = grpc.StatusCode.DATA_LOSS
+
+
+class Unauthenticated(VortexdError):
+    """Missing or unknown credentials (``Client(token=...)``)."""
+    status = grpc.StatusCode.UNAUTHENTICATED
+
+
+class PermissionDenied(VortexdError):
+    """Another owner's session, or one that does not exist (answered alike)."""
+    status = grpc.StatusCode.PERMISSION_DENIED
+
+
 _BY_CODE = {cls.status: cls for cls in (InvalidArgument, NotFound, Aborted, FailedPrecondition,
                                         ResourceExhausted, Unavailable, DeadlineExceeded,
-                                        Cancelled, Internal)}
+                                        Cancelled, Internal, DataLoss, Unauthenticated,
+                                        PermissionDenied)}
 
 
 def error_class(code: grpc.StatusCode) -> type[VortexdError]:

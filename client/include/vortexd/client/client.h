@@ -24,6 +24,10 @@
 //   After the last attempt the UNAVAILABLE Error is thrown.
 // - Thread-safety: a Client may be shared between threads; a Session must be used by one
 //   thread at a time.
+// - Security: ClientOptions::token is sent as the metadata "authorization: Bearer <token>" on
+//   every call (a daemon with --auth-tokens). TLS when ClientOptions::tls or any of the PEM
+//   options is set: root_certificates (empty: gRPC's default roots), client_certificate and
+//   client_key for mutual TLS (both or neither: else std::invalid_argument from Client()).
 #pragma once
 
 #include <chrono>
@@ -68,6 +72,11 @@ struct ClientOptions {
   std::chrono::milliseconds deadline{30000};  ///< per attempt
   int retries = 3;                            ///< extra attempts after UNAVAILABLE (where safe)
   std::chrono::milliseconds retry_backoff{50};  ///< first wait; doubles each retry
+  std::string token;               ///< bearer token; empty = none
+  bool tls = false;                ///< TLS (also implied by any PEM below)
+  std::string root_certificates;   ///< PEM of the CA(s) the daemon's certificate must chain to
+  std::string client_certificate;  ///< PEM certificate chain for mutual TLS
+  std::string client_key;          ///< PEM private key of client_certificate
 };
 
 /// Kinematic state of one body; unset fields keep the server's value. All in W (see header).
