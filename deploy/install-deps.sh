@@ -11,7 +11,7 @@ packages=(
   python3-grpcio python3-protobuf python3-numpy python3-matplotlib python3-pytest
   nginx python3-yaml systemd
   python3-scipy python3-pip python3-setuptools python3-wheel util-linux
-  libsqlite3-dev openssl clang libclang-rt-14-dev
+  libsqlite3-dev openssl clang libclang-rt-14-dev libomp-dev
 )
 
 missing=()

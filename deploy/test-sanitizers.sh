@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# The sanitizer stage of CI (.ci/run calls it after deploy/test.sh):
+#   1. ASan + UBSan (CMakePresets "asan", GCC): build everything, run the CTest suite except the
+#      slowest panel validation tests (ASAN_EXCLUDE below: pure numerics, already run in the
+#      release suite; under ASan each takes minutes) and Deploy.Dockerfile (it checks the
+#      shipped binaries' shared libraries, and sanitized binaries also link libasan/libubsan).
+#   2. ThreadSanitizer (preset "tsan", GCC): the concurrency test
+#      Service.ConcurrentClientsMatchSerialReplay and the durability unit tests, with
+#      tests/sanitizers/tsan.supp (Debian's uninstrumented gRPC / absl / protobuf / libgomp only).
+#   3. libFuzzer (clang, ASan + UBSan): tests/fuzz/run_fuzz.sh for FUZZ_SECONDS (60) s on the
+#      service's request handlers; prints executions and coverage.
+# Options: SANITIZERS="asan tsan fuzz" (subset), JOBS (2). Exit non-zero on the first failure.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs="${JOBS:-2}"
+stages="${SANITIZERS:-asan tsan fuzz}"
+# The numerically heavy panel tests (validation wing polars, elliptic wing, long impulsive
+# starts, sphere refinement, invariance scenes): 4-10x slower under ASan, no new code paths.
+ASAN_EXCLUDE='^(ValidationWing|EllipticWing|SphereFlow|Invariance)\.|^Unsteady\.(ImpulsiveStart|MixedStepSizes|TinySteps)|^Service\.ValidationWingMatchesEngineBitwise$|^Deploy\.Dockerfile$'
+supp="$PWD/tests/sanitizers"
+t0=$(date +%s)
+stamp() { echo "test-sanitizers: $1 ($(( $(date +%s) - t0 )) s)"; }
+
+if [[ " $stages " == *" asan "* ]]; then
+  stamp "ASan + UBSan: configure and build build/asan"
+  cmake --preset asan >/dev/null
+  cmake --build build/asan -j "$jobs"
+  stamp "ASan + UBSan: ctest (excluded: $ASAN_EXCLUDE)"
+  ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=0" \
+  LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0" \
+  UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
+    ctest --test-dir build/asan -j "$jobs" --output-on-failure -E "$ASAN_EXCLUDE" -LE fuzz --timeout 1200
+fi
+
+if [[ " $stages " == *" tsan "* ]]; then
+  stamp "ThreadSanitizer: configure and build build/tsan (vortexd, test_service, test_durability)"
+  cmake --preset tsan >/dev/null
+  cmake --build build/tsan -j "$jobs" --target vortexd test_service test_durability
+  stamp "ThreadSanitizer: Service.ConcurrentClientsMatchSerialReplay, Durability.*"
+  export TSAN_OPTIONS="suppressions=$supp/tsan.supp:halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0"
+  build/tsan/bin/test_service --gtest_filter='Service.ConcurrentClientsMatchSerialReplay'
+  build/tsan/bin/test_durability
+  unset TSAN_OPTIONS
+fi
+
+if [[ " $stages " == *" fuzz "* ]]; then
+  stamp "libFuzzer: tests/fuzz/run_fuzz.sh ${FUZZ_SECONDS:-60}"
+  FUZZ_JOBS="$jobs" bash tests/fuzz/run_fuzz.sh "${FUZZ_SECONDS:-60}"
+fi
+stamp "all sanitizer stages passed"
