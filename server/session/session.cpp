@@ -365,8 +365,9 @@ void Session::set_state(const StateUpdate& update) {
     if (!u.mode_amplitudes.empty()) {
       std::vector<double>& amplitudes = next.amplitudes[b];
       for (const auto& [name, a] : u.mode_amplitudes) {
+        const std::string& wanted = name;  // (clang 14 cannot capture a structured binding)
         const auto it = std::find_if(modes.begin(), modes.end(),
-                                     [&](const Mode& mode) { return mode.name == name; });
+                                     [&](const Mode& mode) { return mode.name == wanted; });
         if (it == modes.end()) invalid("unknown mode '" + name + "' of body '" + body.name + "'");
         if (!std::isfinite(a))
           invalid(field + ".mode_amplitudes['" + name + "'] = " + num(a) + ": must be finite");

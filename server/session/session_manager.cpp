@@ -134,8 +134,9 @@ std::shared_ptr<Session> SessionManager::load(Entry& e) {
       throw SessionError(Code::kDataLoss, "stored record: the recipe names another owner");
     SessionSnapshot now = named("the state", [&] { return record::decode_snapshot(rows.now); });
     std::deque<std::pair<std::string, SessionSnapshot>> checkpoints;
-    for (auto& [cp, bytes] : rows.checkpoints)
-      checkpoints.emplace_back(cp, named("checkpoint '" + cp + "'", [&] { return record::decode_snapshot(bytes); }));
+    for (const auto& row : rows.checkpoints)
+      checkpoints.emplace_back(row.first,
+                               named("checkpoint '" + row.first + "'", [&] { return record::decode_snapshot(row.second); }));
     SessionSetup setup;
     try {
       setup = options_.rebuild(recipe.bytes);
