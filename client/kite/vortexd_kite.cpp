@@ -109,6 +109,8 @@ int main(int argc, char** argv) {
   app.add_option("--path-width", o.path.half_width_deg, "path half width in azimuth, deg")->capture_default_str();
   app.add_option("--path-height", o.path.height_deg, "figure-eight height, deg")->capture_default_str();
   app.add_option("--controller-start", o.controller_start, "controller engaged after this time, s")->capture_default_str();
+  app.add_option("--actuator-tau", o.actuator_time_constant, "steering actuator time constant, s")->capture_default_str();
+  app.add_option("--actuator-rate", o.actuator_max_rate, "steering actuator rate limit, 1/s")->capture_default_str();
   app.add_option("--heading-gain", o.gains.heading_gain, "K_chi, 1/s")->capture_default_str();
   app.add_option("--max-yaw-rate", o.gains.max_yaw_rate, "r_max, rad/s")->capture_default_str();
   app.add_option("--yaw-rate-per-u", o.gains.yaw_rate_per_u, "G, rad/s per unit u")->capture_default_str();
@@ -137,6 +139,8 @@ int main(int argc, char** argv) {
   app.add_flag("--prescribed-wake", prescribed, "wake convected by the wind only (default: free wake)");
   app.add_option("--wake-rows", o.wake_max_rows, "wake rows kept before the far wake is merged")->capture_default_str();
   app.add_option("--wake-row-length", o.wake_row_length, "wake row length, m (0: 0.1 mean chord)")->capture_default_str();
+  app.add_option("--added-mass-samples", o.added_mass_samples, "steering amplitudes at which the added mass is measured")->capture_default_str();
+  app.add_option("--added-mass-update", o.added_mass_update, "s between re-estimates of the added mass (0: once)")->capture_default_str();
   app.add_option("--solver-threads", solver_threads, "panel-method threads (0: the daemon's default)")->capture_default_str();
   try {
     app.parse(argc, argv);
@@ -174,7 +178,7 @@ int main(int argc, char** argv) {
     const std::string csv_path = out_dir + "/kite.csv";
     std::ofstream csv(csv_path);
     if (!csv) throw std::runtime_error("cannot write " + csv_path);
-    csv << "t,h,rejections,x,y,z,vx,vy,vz,speed,elevation_deg,azimuth_deg,yaw_deg,yaw_rate,heading_deg,u,"
+    csv << "t,h,rejections,x,y,z,vx,vy,vz,speed,elevation_deg,azimuth_deg,yaw_deg,yaw_rate,heading_deg,u,u_command,"
            "Fx,Fy,Fz,Mx,My,Mz,Dpx,Dpy,Dpz,tension_kite,tension_anchor,apparent_speed,aoa_deg,"
            "cross_track_deg,iterations\n";
     csv.precision(9);
@@ -203,7 +207,7 @@ int main(int argc, char** argv) {
       csv << s.t << ',' << s.h << ',' << s.rejections << ',' << s.position.x() << ',' << s.position.y() << ','
           << s.position.z() << ',' << s.velocity.x() << ',' << s.velocity.y() << ',' << s.velocity.z() << ','
           << s.velocity.norm() << ',' << s.elevation / kDeg << ',' << s.azimuth / kDeg << ','
-          << s.yaw / kDeg << ',' << s.yaw_rate << ',' << s.heading / kDeg << ',' << s.u << ','
+          << s.yaw / kDeg << ',' << s.yaw_rate << ',' << s.heading / kDeg << ',' << s.u << ',' << s.u_command << ','
           << s.aero_force.x() << ',' << s.aero_force.y() << ',' << s.aero_force.z() << ','
           << s.aero_moment.x() << ',' << s.aero_moment.y() << ',' << s.aero_moment.z() << ','
           << s.parasitic_drag.x() << ',' << s.parasitic_drag.y() << ',' << s.parasitic_drag.z() << ','

@@ -1,7 +1,7 @@
 // The kite on its tether: see vortexd/tether/kite.h for the model.
 #include "vortexd/tether/kite.h"
 
-#include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -26,19 +26,23 @@ KiteSystem::KiteSystem(TetherParams tether, KiteParams kite)
     throw std::invalid_argument("KiteParams::reference_area: must be > 0");
   if (!(kite_.parasitic_drag_coefficient >= 0))
     throw std::invalid_argument("KiteParams::parasitic_drag_coefficient: must be >= 0");
-  set_added_mass(Eigen::Matrix4d::Zero());
+  set_added_mass(AddedMass::Zero());
 }
 
-void KiteSystem::set_added_mass(const Eigen::Matrix4d& A) {
-  if (!A.allFinite()) throw std::invalid_argument("KiteSystem::set_added_mass: not finite");
-  Eigen::Matrix4d M = A;
-  const double m = tether_.node_mass(tether_.segments());
-  M.diagonal() += Eigen::Vector4d(m, m, m, kite_.yaw_inertia);
-  const Eigen::Matrix4d sym = 0.5 * (M + M.transpose());
-  if (sym.llt().info() != Eigen::Success)
-    throw std::invalid_argument("KiteSystem::set_added_mass: effective mass not positive definite");
-  added_ = A;
-  inverse_mass_ = M.inverse();
+void KiteSystem::set_added_mass(const AddedMass& B) {
+  if (!B.allFinite()) throw std::invalid_argument("KiteSystem::set_added_mass: not finite");
+  const int N = tether_.segments();
+  Eigen::Matrix<double, 7, 7> M = Eigen::Matrix<double, 7, 7>::Zero();
+  const double m_below = N >= 2 ? tether_.node_mass(N - 1) : 1.0;  // N = 1: a dummy row
+  M.diagonal() << m_below, m_below, m_below, Eigen::Vector3d::Constant(tether_.node_mass(N)),
+      kite_.yaw_inertia;
+  M.bottomRows<4>() += B;
+  if (N < 2) M.block<4, 3>(3, 0).setZero();
+  const Eigen::FullPivLU<Eigen::Matrix<double, 7, 7>> lu(M);
+  if (!lu.isInvertible() || lu.rcond() < 1e-12)
+    throw std::invalid_argument("KiteSystem::set_added_mass: effective mass matrix singular");
+  added_ = B;
+  inverse_mass_ = lu.inverse();
 }
 
 void KiteSystem::set_aerodynamic_load(const Eigen::Vector3d& force, double yaw_moment) {
@@ -104,15 +108,18 @@ void KiteSystem::rhs(double t, const Eigen::VectorXd& y, Eigen::VectorXd& ydot) 
   Eigen::VectorXd tdot(n);
   tether_.rhs(t, y.head(n), tdot);
   ydot.head(n) = tdot;
-  const int top = 3 * N + 3 * (N - 1);
-  Eigen::Vector4d load;
-  load.head<3>() = tdot.segment<3>(top) * tether_.node_mass(N) + aero_force_ + parasitic_drag(y);
-  load(3) = aero_yaw_moment_;
-  const Eigen::Vector4d acc = inverse_mass_ * load;
-  ydot.segment<3>(top) = acc.head<3>();
+  const int top = 3 * N + 3 * (N - 1), below = top - 3;
+  Eigen::Matrix<double, 7, 1> load;
+  load.head<3>() = N >= 2 ? Eigen::Vector3d(tdot.segment<3>(below) * tether_.node_mass(N - 1))
+                          : Eigen::Vector3d::Zero();
+  load.segment<3>(3) = tdot.segment<3>(top) * tether_.node_mass(N) + aero_force_ + parasitic_drag(y);
+  load(6) = aero_yaw_moment_;
+  const Eigen::Matrix<double, 7, 1> acc = inverse_mass_ * load;
+  if (N >= 2) ydot.segment<3>(below) = acc.head<3>();
+  ydot.segment<3>(top) = acc.segment<3>(3);
   const KiteFrame f = frame(y);
   ydot(yaw_index()) = y(yaw_rate_index()) - f.reference_rate;
-  ydot(yaw_rate_index()) = acc(3);
+  ydot(yaw_rate_index()) = acc(6);
 }
 
 Integrator::Rhs KiteSystem::make_rhs() const {

@@ -5,6 +5,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
 #include <numbers>
 #include <stdexcept>
 
@@ -58,35 +61,51 @@ struct Cosimulation::Parts {
   std::unique_ptr<cosim::Master> master;
 
   // Coupling variables.
-  double u = 0;
+  double u = 0;          // steering input the session sees over the current step: actuator at t
+  double actuator = 0;   // actuator state u(t) (advanced by the steering simulator)
+  double command = 0;    // u_cmd of the last step
   Controller::Output control;
   client::Loads loads;          // of the last aero step
   std::uint32_t iterations = 0;
-  // Added mass (generalised (v_N, r) -> (F, M_y), body frame), and the acceleration the last
-  // aero step saw: (v_n - v_{n-1}) / h_n and (r_n - r_{n-1}) / h_n of the velocities set.
-  Eigen::Matrix4d added_body = Eigen::Matrix4d::Zero();
+  // Added mass B (tether/kite.h: generalised q = (v_{N-1}, v_N, r) -> (F, M_y)), with force rows
+  // and velocity columns in the body frame, and the generalised acceleration the last aero step
+  // saw: (q_n - q_{n-1}) / h_n of the kinematic states handed to the session.
+  using Vector7 = Eigen::Matrix<double, 7, 1>;
+  std::vector<tether::KiteSystem::AddedMass> added_table;  // at u = -1 .. 1, evenly
   bool added_ready = false;
-  Eigen::Vector4d lag = Eigen::Vector4d::Zero();
-  Eigen::Vector4d set_prev = Eigen::Vector4d::Zero();  // (v_N, r) of the last aero step
+  double next_estimate = 0;
+  Vector7 lag = Vector7::Zero();
+  Vector7 set_prev = Vector7::Zero();  // q of the last aero step
   // Checkpoints.
   tether::Integrator::State saved_ode;
   Eigen::Vector3d saved_force = Eigen::Vector3d::Zero();
   double saved_moment = 0;
   std::string saved_session;
-  double saved_u = 0;
+  double saved_u = 0, saved_actuator = 0, saved_command = 0;
   Controller::Output saved_control;
   client::Loads saved_loads;
-  Eigen::Vector4d saved_lag = Eigen::Vector4d::Zero(), saved_set_prev = Eigen::Vector4d::Zero();
-  Eigen::Matrix4d saved_added_world = Eigen::Matrix4d::Zero();
+  Vector7 saved_lag = Vector7::Zero(), saved_set_prev = Vector7::Zero();
+  tether::KiteSystem::AddedMass saved_added_world = tether::KiteSystem::AddedMass::Zero();
 
-  /// The kinematics handed to the session at state y, with v_N and r perturbed by (dv, dr).
-  client::BodyKinematics kinematics(const Eigen::VectorXd& y0, const Eigen::Vector3d& dv = Eigen::Vector3d::Zero(),
-                                    double dr = 0.0) const {
+  /// The generalised velocity q = (v_{N-1}, v_N, r) of state y (v_0 = 0 for N = 1).
+  Vector7 generalised_velocity(const Eigen::VectorXd& y) const {
+    const tether::KiteSystem& sys = *cs.system_;
+    const int n = sys.tether().segments();
+    Vector7 q;
+    q.head<3>() = sys.tether().velocity(y, n - 1);
+    q.segment<3>(3) = sys.tether().velocity(y, n);
+    q(6) = y(sys.yaw_rate_index());
+    return q;
+  }
+
+  /// The kinematics handed to the session at state y, with q perturbed by dq (tether/kite.h).
+  client::BodyKinematics kinematics(const Eigen::VectorXd& y0, const Vector7& dq = Vector7::Zero()) const {
     Eigen::VectorXd y = y0;
     const tether::KiteSystem& sys = *cs.system_;
     const int n = sys.tether().segments();
-    y.segment<3>(3 * n + 3 * (n - 1)) += dv;
-    y(sys.yaw_rate_index()) += dr;
+    if (n >= 2) y.segment<3>(3 * n + 3 * (n - 2)) += dq.head<3>();
+    y.segment<3>(3 * n + 3 * (n - 1)) += dq.segment<3>(3);
+    y(sys.yaw_rate_index()) += dq(6);
     const tether::KiteFrame f = sys.frame(y);
     client::BodyKinematics k;
     k.position = sys.position(y);
@@ -110,31 +129,68 @@ struct Cosimulation::Parts {
     return g;
   }
 
-  /// The added-mass matrix of the panel method at the current state: the load response to a
-  /// velocity change over one short step, A e_k = -h dF / delta (body frame, symmetrised).
-  void estimate_added_mass() {
+  /// The added-mass matrix of the panel method at the current state and steering amplitude
+  /// u_probe: the load response to a change of q over one short step, B e_k = -h dLoad / delta,
+  /// with q perturbed along the body axes (v_{N-1}, v_N: 1 cm/s) and in r (0.01 rad/s); rows
+  /// are then expressed in B too. Every probe starts from the same checkpoint with the same
+  /// shape, so the shape change to u_probe cancels in the differences.
+  tether::KiteSystem::AddedMass measure_added_mass(double u_probe) {
     const Eigen::VectorXd& y = integrator.y();
     const tether::KiteFrame f = cs.system_->frame(y);
     constexpr double h = 1e-3, dv = 1e-2, dr = 1e-2;
+    const double u_now = u;
+    u = u_probe;
     const std::string c = session.save();
     const Eigen::Vector4d base = probe(kinematics(y), f.y_b, h, c);
-    Eigen::Matrix4d A_world;
-    for (int k = 0; k < 3; ++k)
-      A_world.col(k) = -(probe(kinematics(y, dv * f.R.col(k)), f.y_b, h, c) - base) * h / dv;
-    A_world.col(3) = -(probe(kinematics(y, Eigen::Vector3d::Zero(), dr), f.y_b, h, c) - base) * h / dr;
-    // Columns 0..2 respond to body-axis velocity changes; express the rows in B as well.
-    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-    T.topLeftCorner<3, 3>() = f.R;
-    Eigen::Matrix4d A = T.transpose() * A_world;
-    added_body = 0.5 * (A + A.transpose());
+    tether::KiteSystem::AddedMass B = tether::KiteSystem::AddedMass::Zero();
+    const int first = cs.system_->tether().segments() >= 2 ? 0 : 3;
+    for (int k = first; k < 7; ++k) {
+      Vector7 dq = Vector7::Zero();
+      const double d = k == 6 ? dr : dv;
+      if (k < 3) dq.head<3>() = d * f.R.col(k);
+      else if (k < 6) dq.segment<3>(3) = d * f.R.col(k - 3);
+      else dq(6) = d;
+      B.col(k) = -(probe(kinematics(y, dq), f.y_b, h, c) - base) * h / d;
+    }
+    u = u_now;
+    B.topRows<3>() = f.R.transpose() * B.topRows<3>().eval();
+    if (std::getenv("VORTEXD_KITE_DEBUG")) {
+      Eigen::IOFormat f6(4, 0, " ", "\n");
+      std::fprintf(stderr, "added mass at t = %.4f, u = %.3f:\n", integrator.t(), u_probe);
+      std::cerr << B.format(f6) << "\n";
+    }
+    return B;
+  }
+
+  /// The table of B over the steering amplitude (the shape is what B depends on most).
+  void estimate_added_mass() {
+    const int n = std::max(2, cs.options_.added_mass_samples);
+    added_table.clear();
+    for (int i = 0; i < n; ++i) {
+      const double uk = -1.0 + 2.0 * i / (n - 1);
+      added_table.push_back(measure_added_mass(uk));
+    }
     added_ready = true;
   }
 
-  Eigen::Matrix4d added_world() const {
+  /// B (body frame) at steering amplitude u, interpolated linearly in the table.
+  tether::KiteSystem::AddedMass added_body(double u_now) const {
+    const int n = static_cast<int>(added_table.size());
+    if (n == 0) return tether::KiteSystem::AddedMass::Zero();
+    const double x = (std::clamp(u_now, -1.0, 1.0) + 1.0) / 2.0 * (n - 1);
+    const int i = std::min(n - 2, static_cast<int>(std::floor(x)));
+    const double w = x - i;
+    return (1 - w) * added_table[i] + w * added_table[i + 1];
+  }
+
+  /// B in the world frame at the current attitude.
+  tether::KiteSystem::AddedMass added_world() const {
     const tether::KiteFrame f = cs.system_->frame(integrator.y());
-    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-    T.topLeftCorner<3, 3>() = f.R;
-    return T * added_body * T.transpose();
+    tether::KiteSystem::AddedMass B = added_body(u);
+    B.topRows<3>() = f.R * B.topRows<3>().eval();
+    B.leftCols<3>() = B.leftCols<3>().eval() * f.R.transpose();
+    B.middleCols<3>(3) = B.middleCols<3>(3).eval() * f.R.transpose();
+    return B;
   }
 
   bool held(double t) const { return t < cs.options_.hold_time - 1e-12; }
@@ -145,24 +201,36 @@ struct Cosimulation::Parts {
     void save() override {
       p.controller.save();
       p.saved_u = p.u;
+      p.saved_actuator = p.actuator;
+      p.saved_command = p.command;
       p.saved_control = p.control;
     }
     void restore() override {
       p.controller.restore();
       p.u = p.saved_u;
+      p.actuator = p.saved_actuator;
+      p.command = p.saved_command;
       p.control = p.saved_control;
     }
-    void step(double t, double) override {
+    void step(double t, double h) override {
       const CosimOptions& o = p.cs.options_;
       const Eigen::VectorXd& y = p.integrator.y();
       const tether::KiteFrame f = p.cs.system_->frame(y);
       const double r = y(p.cs.system_->yaw_rate_index());
       p.control = p.controller.update(p.cs.system_->position(y), f.x_b, r);
       switch (o.steering) {
-        case Steering::kParked: p.u = 0; break;
-        case Steering::kConstant: p.u = std::clamp(o.constant_u, -1.0, 1.0); break;
-        case Steering::kPath: p.u = t >= o.controller_start ? p.control.u : 0.0; break;
+        case Steering::kParked: p.command = 0; break;
+        case Steering::kConstant: p.command = std::clamp(o.constant_u, -1.0, 1.0); break;
+        case Steering::kPath: p.command = t >= o.controller_start ? p.control.u : 0.0; break;
       }
+      // The actuator moves towards the command, du/dt = clamp((u_cmd - u) / tau, -rate, rate)
+      // (explicit Euler; h <= tau / 10 in use), and the session gets the shape at t + h, where
+      // it evaluates the loads: its -rho dmu/dt then sees (u(t+h) - u(t)) / h, the true rate,
+      // whatever the previous step's length was.
+      const double rate = std::clamp((p.command - p.actuator) / o.actuator_time_constant,
+                                     -o.actuator_max_rate, o.actuator_max_rate);
+      p.actuator = std::clamp(p.actuator + h * rate, -1.0, 1.0);
+      p.u = p.actuator;
     }
     Eigen::VectorXd state() const override { return {}; }
     Eigen::VectorXd derivative() const override { return {}; }
@@ -190,11 +258,13 @@ struct Cosimulation::Parts {
     void step(double t, double h) override {
       const auto t0 = Clock::now();
       const Eigen::VectorXd& y = p.integrator.y();
-      if (p.cs.options_.implicit_added_mass && !p.added_ready && !p.held(t)) p.estimate_added_mass();
+      if (p.cs.options_.implicit_added_mass && !p.held(t) &&
+          (!p.added_ready || (p.cs.options_.added_mass_update > 0 && t >= p.next_estimate))) {
+        p.estimate_added_mass();
+        p.next_estimate = t + p.cs.options_.added_mass_update;
+      }
       const client::BodyKinematics k = p.kinematics(y);
-      Eigen::Vector4d set;
-      set.head<3>() = *k.velocity;
-      set(3) = y(p.cs.system_->yaw_rate_index());
+      const Vector7 set = p.generalised_velocity(y);
       p.lag = (set - p.set_prev) / h;
       p.set_prev = set;
       p.session.set_body("kite", k);
@@ -234,7 +304,7 @@ struct Cosimulation::Parts {
       // The session's load contains the added-mass reaction -A lag to the velocity change it saw;
       // put it back and carry A on the left-hand side of the ODE instead (kite.h), so that the
       // added mass is implicit and the coupling stable for any ratio of added to kite mass.
-      const Eigen::Matrix4d A = p.added_world();
+      const tether::KiteSystem::AddedMass A = p.added_world();
       const Eigen::Vector4d back = A * p.lag;
       sys().set_added_mass(A);
       sys().set_aerodynamic_load(p.loads.force + back.head<3>(), p.loads.moment.dot(f.y_b) + back(3));
@@ -244,6 +314,11 @@ struct Cosimulation::Parts {
       } else {
         p.integrator.advance(t + h);
       }
+      const Eigen::VectorXd& y = p.integrator.y();
+      const double speed = sys().velocity(y).norm();
+      if (!y.allFinite() || speed > p.cs.options_.max_speed)
+        throw std::runtime_error("co-simulation diverged at t = " + std::to_string(t + h) +
+                                 " s: kite speed " + std::to_string(speed) + " m/s exceeds max_speed");
       p.cs.timing_.cvode += seconds_since(t0);
     }
     Eigen::VectorXd state() const override { return p.integrator.y(); }
@@ -307,6 +382,8 @@ Cosimulation::Cosimulation(client::Client& client, CosimOptions options)
     : options_(std::move(options)), mesh_(build_kite(options_.geometry)) {
   if (!(options_.hold_time >= 0)) throw std::invalid_argument("hold_time: must be >= 0");
   if (!(options_.wake_max_rows >= 1)) throw std::invalid_argument("wake_max_rows: must be >= 1");
+  if (!(options_.actuator_time_constant > 0) || !(options_.actuator_max_rate > 0))
+    throw std::invalid_argument("actuator_time_constant and actuator_max_rate: must be > 0");
   system_ = std::make_unique<tether::KiteSystem>(tether_params(options_), kite_params(options_, mesh_));
   Eigen::VectorXd y0;
   Eigen::Vector3d f0 = Eigen::Vector3d::Zero();
@@ -343,6 +420,7 @@ Sample Cosimulation::sample() const {
   s.yaw = y(sys.yaw_index());
   s.yaw_rate = y(sys.yaw_rate_index());
   s.u = parts_->u;
+  s.u_command = parts_->command;
   const SpherePoint sp = sphere_point(s.position);
   s.elevation = sp.elevation;
   s.azimuth = sp.azimuth;

@@ -27,15 +27,19 @@
 // - Yaw: I_yaw dr/dt = M_y, the aerodynamic moment about y_b through the attachment point (set
 //   with the force, held over the step). Nothing else acts on yaw: the aerodynamic yaw damping
 //   comes from the panel method through r in omega.
-// - Added mass (optional, set_added_mass): a symmetric 4 x 4 matrix A over the generalised
-//   velocity (v_N [world frame], r) -> (force [world frame], yaw moment). Node N and the yaw
-//   then obey
-//       [m_N I + A_tt   A_tr    ] [dv_N/dt]   [F_N + F_a + F_p]
-//       [A_rt           I_yaw + A_rr] [dr/dt  ] = [M_y            ]
-//   with F_N the tether's forces on node N (tension, damping, drag, gravity). This is how a
-//   partitioned co-simulation keeps the fluid's added mass implicit: the caller hands in an
-//   aerodynamic load from which it has removed the added-mass reaction (see
-//   client/kite/include/vortexd/kite/cosimulation.h). A = 0 (the default) is the plain model.
+// - Added mass (optional, set_added_mass): the fluid's reaction to acceleration, F = -B dq/dt,
+//   as a 4 x 7 matrix B from the generalised velocity q = (v_{N-1}, v_N, r) (world frame) to
+//   the generalised aerodynamic load (force on node N [world frame], yaw moment). v_{N-1}
+//   enters because the kite's attitude follows the last segment: its angular velocity depends on
+//   v_N - v_{N-1}. With B, nodes N-1, N and the yaw obey
+//       m_{N-1} dv_{N-1}/dt                     = F_{N-1}
+//       m_N dv_N/dt + B_F dq/dt                 = F_N + F_a + F_p
+//       I_yaw dr/dt + B_M dq/dt                 = M_y
+//   (F_{N-1}, F_N: the tether's forces on those nodes: tension, damping, drag, gravity), one
+//   7 x 7 linear system per right-hand side. This is how a partitioned co-simulation keeps the
+//   fluid's added mass implicit: the caller hands in an aerodynamic load from which it has
+//   removed the added-mass reaction (see client/kite/include/vortexd/kite/cosimulation.h).
+//   B = 0 (the default) is the plain model. With N = 1 the v_{N-1} columns are unused.
 // - State y (size 6N + 2): the tether state of tether.h (positions, then velocities of nodes
 //   1..N, world frame), then psi [rad] and r [rad/s].
 #pragma once
@@ -79,11 +83,12 @@ class KiteSystem {
   // constant until the next call.
   void set_aerodynamic_load(const Eigen::Vector3d& force, double yaw_moment);
   const Eigen::Vector3d& aerodynamic_force() const { return aero_force_; }
-  // The added-mass matrix of the header comment (world frame for the translational part), held
-  // until the next call. Throws std::invalid_argument if it is not finite or leaves the
-  // effective mass matrix without a positive-definite symmetric part.
-  void set_added_mass(const Eigen::Matrix4d& A);
-  const Eigen::Matrix4d& added_mass() const { return added_; }
+  // The added-mass matrix B of the header comment, held until the next call. Throws
+  // std::invalid_argument if it is not finite or makes the effective mass matrix singular
+  // (reciprocal condition number below 1e-12).
+  using AddedMass = Eigen::Matrix<double, 4, 7>;
+  void set_added_mass(const AddedMass& B);
+  const AddedMass& added_mass() const { return added_; }
   double aerodynamic_yaw_moment() const { return aero_yaw_moment_; }
 
   // Kite position and velocity (the top node), and its frame.
@@ -115,8 +120,8 @@ class KiteSystem {
   KiteParams kite_;
   Eigen::Vector3d aero_force_ = Eigen::Vector3d::Zero();
   double aero_yaw_moment_ = 0.0;
-  Eigen::Matrix4d added_ = Eigen::Matrix4d::Zero();
-  Eigen::Matrix4d inverse_mass_;  // (diag(m_N, m_N, m_N, I_yaw) + A)^-1
+  AddedMass added_ = AddedMass::Zero();
+  Eigen::Matrix<double, 7, 7> inverse_mass_;  // of the 7 x 7 system in the header comment
 };
 
 }  // namespace vortexd::tether

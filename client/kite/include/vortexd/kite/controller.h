@@ -43,9 +43,9 @@ struct PathSpec {
 struct ControllerGains {
   double heading_gain = 2.0;        ///< K_chi, 1/s
   double max_yaw_rate = 1.5;        ///< r_max, rad/s
-  double yaw_rate_per_u = 1.0;      ///< G, rad/s per unit u (feed-forward)
-  double yaw_rate_gain = 0.5;       ///< K_r, s/rad
-  double steering_sign = 1.0;       ///< +1 or -1
+  double yaw_rate_per_u = 2.0;      ///< G, rad/s per unit u (feed-forward)
+  double yaw_rate_gain = 0.3;       ///< K_r, s/rad
+  double steering_sign = -1.0;      ///< +1 or -1 (the kite of KITE.md: u > 0 yaws negatively)
   double lookahead = 0.35;          ///< rad of path parameter
 };
 

@@ -3,10 +3,11 @@
 // (vortexd/cosim/master.h), with a steering controller (controller.h).
 //
 // One co-simulation step [t, t + h], in this order (the master's simulators):
-//   1. Steering: u(t) from the controller (or parked: u = 0, or a constant input), evaluated on
-//      the kite state at t.
-//   2. Aerodynamics: SetState(pose, velocity, angular velocity omega of kite.h, steering
-//      amplitude u) at t, then Step(h): the session moves the kite rigidly over the step, sheds
+//   1. Steering: the command u_cmd(t) from the controller (or parked: 0, or a constant input),
+//      evaluated on the kite state at t; the steering actuator (a rate-limited first-order lag,
+//      CosimOptions) advances from u(t) to u(t + h), and the session gets the shape u(t + h).
+//   2. Aerodynamics: SetState(pose, velocity, angular velocity omega of kite.h at t, steering
+//      amplitude u(t + h)), then Step(h): the session moves the kite rigidly over the step, sheds
 //      and convects the wake and answers the pressure force F_a and the moment about the
 //      attachment point at t + h (world frame).
 //   3. Kite and tether: CVODE integrates the ODE from t to t + h with F_a and the yaw moment
@@ -20,11 +21,15 @@
 // explicit force is unstable whatever the step size when A exceeds the kite's mass (the classic
 // added-mass instability of partitioned fluid-structure coupling; here A_zz ~ 50 kg against
 // 6 kg, and each step multiplies a velocity error by about -A/m). With implicit_added_mass
-// (default) the co-simulation measures A once, from the session itself, when the kite is
-// released (four probe steps of 1 ms with velocity changes of 1 cm/s and 0.01 rad/s along the
-// body axes and about y_b, each rolled back), adds A (v_n - v_{n-1}) / h_n back to the load and
-// carries A as mass in the ODE (tether/kite.h, set_added_mass): the coupling is then stable
-// and the dynamics are those of the monolithic system up to the error of the estimate.
+// (default) the co-simulation measures the added-mass matrix B of tether/kite.h (generalised
+// velocity q = (v_{N-1}, v_N, r): the kite's attitude follows the last segment, so node N-1
+// moves it too) from the session itself when the kite is released: eight probe steps of 1 ms
+// with velocity changes of 1 cm/s along the body axes and 0.01 rad/s about y_b, each rolled
+// back, at each of added_mass_samples steering amplitudes in [-1, 1] (B depends on the shape:
+// its yaw entry grows by half from u = 0 to |u| = 0.5), interpolated linearly in u. It adds
+// B (q_n - q_{n-1}) / h_n back to the load and carries B as mass in the ODE (set_added_mass):
+// the coupling is then stable and the dynamics are those of the monolithic system up to the
+// error of the estimate.
 // The linearity test of the master sees the kite-tether state only (positions, velocities,
 // yaw, yaw rate).
 //
@@ -41,6 +46,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -72,6 +78,8 @@ struct CosimOptions {
   int wake_max_rows = 60;
   int solver_threads = 0;        ///< 0 = the daemon's default
   bool implicit_added_mass = true;  ///< see the header comment; false: plain explicit coupling
+  double added_mass_update = 0.0;   ///< s between re-estimates of the added mass; 0: once
+  int added_mass_samples = 5;       ///< steering amplitudes u in [-1, 1] at which B is measured
   // Start.
   double initial_elevation_deg = 60.0;
   double initial_azimuth_deg = 0.0;
@@ -82,6 +90,12 @@ struct CosimOptions {
   Steering steering = Steering::kPath;
   double constant_u = 0.0;
   double controller_start = 0.0; ///< s (after hold_time is sensible)
+  /// Steering actuator: du/dt = clamp((u_cmd - u) / tau, -rate, rate), u in [-1, 1]. A step
+  /// change of the deformation between two steps would reach the pressure as -rho dmu/dt ~ du/h,
+  /// unbounded as the master halves h; a finite actuator rate keeps it bounded.
+  double actuator_time_constant = 0.05;  ///< tau, s
+  double actuator_max_rate = 4.0;        ///< 1/s
+  double max_speed = 300.0;      ///< m/s; a faster kite stops the run (diverged)
   PathSpec path;
   ControllerGains gains;
 };
@@ -91,7 +105,7 @@ struct Sample {
   double t = 0, h = 0;
   int rejections = 0;
   Eigen::Vector3d position, velocity;
-  double yaw = 0, yaw_rate = 0, u = 0;
+  double yaw = 0, yaw_rate = 0, u = 0, u_command = 0;
   double elevation = 0, azimuth = 0, heading = 0, path_s = 0, cross_track = 0;
   Eigen::Vector3d aero_force, aero_moment;  ///< pressure loads; moment about the attachment point
   Eigen::Vector3d parasitic_drag;
