@@ -27,3 +27,6 @@ if(TARGET vortexd_client)
     add_dependencies(vortexd-kite vortexd)  # started from the same bin/ when no --address
   endif()
 endif()
+
+# The plotting script goes next to vortexd-kite, where the program looks for it.
+configure_file(plot_kite.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/plot_kite.py COPYONLY)

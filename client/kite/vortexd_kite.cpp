@@ -89,7 +89,7 @@ int main(int argc, char** argv) {
   CLI::App app{"vortexd-kite: the tethered surf kite of KITE.md, co-simulated against vortexd"};
   std::string address, daemon_binary, out_dir = "kite-out", steering = "path", shape = "figure-eight";
   double t_end = 60.0, progress_every = 1.0;
-  bool no_plots = false, quiet = false, prescribed = false;
+  bool no_plots = false, quiet = false, free_wake = false;
   vk::CosimOptions o;
   int solver_threads = 0;
   app.add_option("--address", address, "vortexd address host:port (default: start a local daemon)");
@@ -136,7 +136,7 @@ int main(int argc, char** argv) {
   app.add_option("--azimuth", o.initial_azimuth_deg, "initial azimuth, deg")->capture_default_str();
   app.add_option("--hold", o.hold_time, "kite held still while the wake develops, s")->capture_default_str();
   // Aerodynamics.
-  app.add_flag("--prescribed-wake", prescribed, "wake convected by the wind only (default: free wake)");
+  app.add_flag("--free-wake", free_wake, "free wake (convected by the local flow; default: by the wind only)");
   app.add_option("--wake-rows", o.wake_max_rows, "wake rows kept before the far wake is merged")->capture_default_str();
   app.add_option("--wake-row-length", o.wake_row_length, "wake row length, m (0: 0.1 mean chord)")->capture_default_str();
   app.add_option("--added-mass-samples", o.added_mass_samples, "steering amplitudes at which the added mass is measured")->capture_default_str();
@@ -152,7 +152,7 @@ int main(int argc, char** argv) {
       o.master.adaptive = false;
       o.master.fixed_step = *fixed_step;
     }
-    o.free_wake = !prescribed;
+    o.free_wake = free_wake;
     o.solver_threads = solver_threads;
     o.master.validate();
   } catch (const CLI::ParseError& e) {

@@ -153,6 +153,7 @@ struct Cosimulation::Parts {
       B.col(k) = -(probe(kinematics(y, dq), f.y_b, h, c) - base) * h / d;
     }
     u = u_now;
+    session.restore(c, /*discard=*/true);  // back to where we were; drop the probes' checkpoint
     B.topRows<3>() = f.R.transpose() * B.topRows<3>().eval();
     if (std::getenv("VORTEXD_KITE_DEBUG")) {
       Eigen::IOFormat f6(4, 0, " ", "\n");
@@ -258,14 +259,17 @@ struct Cosimulation::Parts {
     void step(double t, double h) override {
       const auto t0 = Clock::now();
       const Eigen::VectorXd& y = p.integrator.y();
-      if (p.cs.options_.implicit_added_mass && !p.held(t) &&
+      // The session's first solve has no previous one, so no dmu/dt and no added-mass reaction:
+      // measure B from the second step on, and hand no lag to the first.
+      const bool first = p.session.step_index() == 0;
+      if (p.cs.options_.implicit_added_mass && !p.held(t) && !first &&
           (!p.added_ready || (p.cs.options_.added_mass_update > 0 && t >= p.next_estimate))) {
         p.estimate_added_mass();
         p.next_estimate = t + p.cs.options_.added_mass_update;
       }
       const client::BodyKinematics k = p.kinematics(y);
       const Vector7 set = p.generalised_velocity(y);
-      p.lag = (set - p.set_prev) / h;
+      p.lag = first ? Vector7::Zero() : Vector7((set - p.set_prev) / h);
       p.set_prev = set;
       p.session.set_body("kite", k);
       const client::StepResult r = p.session.step(h);

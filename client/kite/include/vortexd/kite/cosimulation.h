@@ -73,9 +73,11 @@ struct CosimOptions {
   cosim::MasterOptions master;   ///< paper values by default
   // Aerodynamics (the session).
   double density = 1.225;        ///< kg/m^3; also the tether's and the parasitic drag's
-  bool free_wake = true;
-  double wake_row_length = 0.0;  ///< m; 0 = the engine's default (0.1 x mean chord)
-  int wake_max_rows = 60;
+  /// Prescribed wake (convected by the wind) by default: in crosswind flight the kite leaves its
+  /// wake behind at 20+ m/s, and the free wake costs 3-5x more per step (README, "The kite").
+  bool free_wake = false;
+  double wake_row_length = 0.5;  ///< m (a quarter of the mean chord); 0 = the engine's 0.1 x chord
+  int wake_max_rows = 40;        ///< 20 m of wake, about 10 chords
   int solver_threads = 0;        ///< 0 = the daemon's default
   bool implicit_added_mass = true;  ///< see the header comment; false: plain explicit coupling
   double added_mass_update = 0.0;   ///< s between re-estimates of the added mass; 0: once

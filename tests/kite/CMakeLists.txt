@@ -1,0 +1,9 @@
+# The kite co-simulation (client/kite) against the real daemon over localhost.
+if(TARGET vortexd AND TARGET vortexd_kite)
+  add_executable(test_kite test_kite.cpp ${PROJECT_SOURCE_DIR}/tests/service/daemon_fixture.cpp)
+  target_link_libraries(test_kite PRIVATE vortexd::kite GTest::gtest_main)
+  target_include_directories(test_kite PRIVATE ${PROJECT_SOURCE_DIR}/tests/service)
+  target_compile_definitions(test_kite PRIVATE VORTEXD_DAEMON="$<TARGET_FILE:vortexd>")
+  add_dependencies(test_kite vortexd)
+  gtest_discover_tests(test_kite DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()
