@@ -12,3 +12,8 @@ if(TARGET vortexd AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_service.cpp)
     VORTEXD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(bench_service vortexd)
 endif()
+# bench_kite: one panel step of the KITE.md kite in process (rigid / deforming, prescribed / free).
+if(TARGET vortexd_kite AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_kite.cpp)
+  add_executable(bench_kite bench_kite.cpp)
+  target_link_libraries(bench_kite PRIVATE vortexd::kite vortexd::panel benchmark::benchmark)
+endif()

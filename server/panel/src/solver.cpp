@@ -100,6 +100,13 @@ struct BodyCache {
   // LU of D (the body's doublet block without wake): the block-Jacobi preconditioner. Built on
   // first use; a pure function of D, so results do not depend on when it was built.
   std::shared_ptr<BlockLU> lu;
+  // True when `nodes` are the model's rest shape. A deformed body is preconditioned with the LU
+  // of its rest shape instead (rest_lu, built once, kept across rebuilds): a pure function of
+  // the model, so results stay a function of the state alone, and a body that deforms at every
+  // step (a steered kite) does not refactorise at every step. BiCGSTAB still converges to the
+  // same tolerance on the deformed matrix; only the iteration count changes.
+  bool rest = true;
+  std::shared_ptr<BlockLU> rest_lu;
 };
 
 // Block-Jacobi preconditioner for Eigen's BiCGSTAB: each body's cached LU. With one body the
@@ -343,16 +350,28 @@ std::vector<Gradient> gradient_weights(const Model& model, int b,
 }
 
 // Builds or reuses the self blocks of every body (body frame, exact in rigid motion).
+void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector<Vector3>> nodes,
+                      BodyCache& c);
+
 void update_caches(const Context& ctx, const State& state) {
   const auto& bodies = ctx.model.bodies();
   const bool marcov = ctx.options.solver.surface_velocity == SurfaceVelocity::kMarcov;
-  const double ffr = ctx.options.solver.far_field_ratio;
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     BodyCache& c = ctx.cache[b];
     std::vector<std::vector<Vector3>> nodes;
     for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s)
       nodes.push_back(surface_nodes(bodies[b], state.bodies[b], static_cast<int>(s)));
     if (c.valid && c.nodes == nodes && (!marcov || c.Vdl.size() > 0)) continue;
+    build_body_cache(ctx, b, std::move(nodes), c);
+  }
+}
+
+void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector<Vector3>> nodes,
+                      BodyCache& c) {
+  const auto& bodies = ctx.model.bodies();
+  const bool marcov = ctx.options.solver.surface_velocity == SurfaceVelocity::kMarcov;
+  const double ffr = ctx.options.solver.far_field_ratio;
+  {
     std::vector<PanelData> panels;
     for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s)
       for (std::size_t i = 0; i < bodies[b].surfaces[s].panel_count(); ++i)
@@ -416,6 +435,9 @@ void update_caches(const Context& ctx, const State& state) {
     }
     c.gradient = gradient_weights(ctx.model, static_cast<int>(b), panels, l, m);
     c.lu.reset();
+    c.rest = true;
+    for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s)
+      c.rest = c.rest && nodes[s] == bodies[b].surfaces[s].nodes();
     c.nodes = std::move(nodes);
     c.valid = true;
   }
@@ -622,20 +644,30 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
       std::vector<BlockLUPreconditioner::Block> blocks;
       for (int b = 0; b < nb; ++b) {
         BodyCache& c = ctx.cache[b];
-        if (!c.lu) {
+        const auto factor = [&](const Eigen::MatrixXd& D) {
           auto f = std::make_shared<BlockLU>();
-          resize_huge(f->storage, c.D.rows(), c.D.cols());
-          f->storage = c.D;
+          resize_huge(f->storage, D.rows(), D.cols());
+          f->storage = D;
           // Eigen's blocked LU threads its GEMMs over omp_get_max_threads() of the calling
           // thread: hold it to the solver's thread count for the factorisation.
           const int saved = omp_get_max_threads();
           omp_set_num_threads(ctx.threads);
           f->lu = std::make_unique<Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>>>(f->storage);
           omp_set_num_threads(saved);
-          c.lu = std::move(f);
+          return f;
+        };
+        if (c.rest) {
+          if (!c.lu) c.lu = factor(c.D);
+          if (!c.rest_lu) c.rest_lu = c.lu;
+        } else if (!c.rest_lu) {
+          BodyCache rest;
+          std::vector<std::vector<Vector3>> rest_nodes;
+          for (const auto& surface : ctx.model.bodies()[b].surfaces) rest_nodes.push_back(surface.nodes());
+          build_body_cache(ctx, static_cast<std::size_t>(b), std::move(rest_nodes), rest);
+          c.rest_lu = factor(rest.D);
         }
         blocks.push_back({ctx.model.body_begin(b), ctx.model.body_end(b) - ctx.model.body_begin(b),
-                          c.lu->lu.get()});
+                          c.rest ? c.lu->lu.get() : c.rest_lu->lu.get()});
       }
       Eigen::BiCGSTAB<Eigen::MatrixXd, BlockLUPreconditioner> solver;
       solver.preconditioner().set_blocks(std::move(blocks));

@@ -27,7 +27,10 @@
 // Caches: the body-on-body influence blocks of each body are computed in the body frame and
 // reused while its nodes are unchanged (they are exact, not approximations); cross-body blocks
 // and everything involving the wake are recomputed per solve. Results do not depend on the
-// cache: a restored State gives bit-identical results.
+// cache: a restored State gives bit-identical results. The block-LU preconditioner of a body
+// is the LU of its own doublet block at the rest shape, and the LU of the rest shape when the
+// body is deformed (built once), so a body that deforms at every step is not refactorised at
+// every step; both are functions of the model and the state only.
 //
 // Threading: one Solver may be used by one thread at a time (caches are mutable); use one
 // Solver per session. Internally the assembly and wake velocities use options.solver.threads

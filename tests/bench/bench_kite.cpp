@@ -1,0 +1,96 @@
+// bench_kite: one panel-method step of the kite of KITE.md (342 panels) in process, as the
+// co-simulation takes it (see tests/bench/README.md, section "bench_kite").
+//
+// The kite flies at 20 m/s apparent wind and 8 deg angle of attack; prescribed wake with
+// 0.5 m rows, at most 40 (the co-simulation's defaults), or a free wake with the same rows;
+// dt = 5 ms (the master's h1). Setup (untimed): 220 steps, so the wake has reached its 40 rows.
+// Cases, BM_KiteStep/<wake>/<shape>/threads:N:
+//   shape rigid:     the steering amplitude stays at 0.3: the body-on-body blocks are cached
+//   shape deforming: the amplitude changes at every step (as under the controller, 0.3 +-
+//                    0.02): the blocks are rebuilt at every step
+// Counters: iterations (BiCGSTAB, median), assembly_ms, solve_ms, wake_ms (medians).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "vortexd/kite/geometry.h"
+#include "vortexd/panel/solver.h"
+#include "vortexd/panel/state.h"
+
+namespace vp = vortexd::panel;
+namespace vk = vortexd::kite;
+
+namespace {
+
+constexpr double kDt = 5e-3;
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+const vk::KiteMesh& kite() {
+  static const vk::KiteMesh k = vk::build_kite(vk::KiteGeometry{});
+  return k;
+}
+
+std::vector<vp::Vector3> deformed(double u) {
+  const vk::KiteMesh& k = kite();
+  std::vector<vp::Vector3> nodes = k.surface.nodes();
+  for (std::size_t i = 0; i < nodes.size(); ++i) nodes[i] += u * k.steering[i];
+  return nodes;
+}
+
+void BM_KiteStep(benchmark::State& st) {
+  const bool free_wake = st.range(0) != 0, deforming = st.range(1) != 0;
+  const int threads = static_cast<int>(st.range(2));
+  vp::Body body{"kite", {kite().surface}, kite().reference};
+  auto model = std::make_shared<const vp::Model>(std::vector<vp::Body>{std::move(body)});
+  vp::Options o;
+  o.solver.threads = threads;
+  o.wake.mode = free_wake ? vp::WakeMode::kFree : vp::WakeMode::kPrescribed;
+  o.wake.row_length = 0.5;
+  o.wake.max_rows = 40;
+  const vp::Solver solver(model, o);
+  vp::State s = solver.initial_state();
+  const double a = 8.0 * M_PI / 180.0;
+  s.wind = vp::Vector3(20.0, 0.0, 0.0);
+  Eigen::Matrix3d R;
+  R.col(0) = vp::Vector3(std::cos(a), 0, -std::sin(a));
+  R.col(1) = vp::Vector3(std::sin(a), 0, std::cos(a));
+  R.col(2) = R.col(0).cross(R.col(1));
+  s.bodies[0].pose.attitude = Eigen::Quaterniond(R);
+  s.bodies[0].surface_nodes = {deformed(0.3)};
+  long k = 0;
+  for (; k < 220; ++k) solver.step(s, kDt);
+  std::vector<double> iters, asm_ms, solve_ms, wake_ms;
+  for (auto _ : st) {
+    if (deforming) s.bodies[0].surface_nodes = {deformed(0.3 + 0.02 * std::sin(0.7 * double(k)))};
+    const vp::SolveSummary r = solver.step(s, kDt);
+    ++k;
+    if (!r.converged) st.SkipWithError(("not converged: " + r.message).c_str());
+    iters.push_back(r.iterations);
+    asm_ms.push_back(1e3 * r.assembly_seconds);
+    solve_ms.push_back(1e3 * r.solve_seconds);
+    wake_ms.push_back(1e3 * r.wake_seconds);
+  }
+  st.counters["iterations"] = median(iters);
+  st.counters["assembly_ms"] = median(asm_ms);
+  st.counters["solve_ms"] = median(solve_ms);
+  st.counters["wake_ms"] = median(wake_ms);
+  st.counters["wake_panels"] = static_cast<double>(s.wakes[0].strength.size());
+}
+
+}  // namespace
+
+BENCHMARK(BM_KiteStep)
+    ->ArgNames({"free", "deforming", "threads"})
+    ->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0)
+    ->UseRealTime();
+BENCHMARK_MAIN();
