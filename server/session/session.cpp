@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <set>
 #include <utility>
 
@@ -434,6 +435,8 @@ StepResult Session::step(double dt, std::uint64_t expected_index,
     fail(Code::kAborted, message);
   }
 
+  check_travel(dt);
+
   if (cancel && cancel()) fail(Code::kCancelled, "step cancelled before it started");
   panel::State next = now_.state;
   panel::SolveSummary summary;
@@ -460,6 +463,34 @@ StepResult Session::step(double dt, std::uint64_t expected_index,
   now_ = std::move(committed);
   publish();
   return result;
+}
+
+// The engine cuts the Kutta row into rows of row_length in one go, so a step whose travel is
+// absurdly many rows long would allocate without bound (found by tests/fuzz: dt = 1e189). The
+// kinematic estimate (wind plus each body's speed at its farthest node, twice for the induced
+// velocity of a free wake) must stay below kMaxRowsPerStep rows of the shortest row length.
+void Session::check_travel(double dt) const {
+  constexpr double kMaxRowsPerStep = 10000;
+  const panel::Model& m = model();
+  if (m.wakes().empty()) return;
+  const panel::State& st = now_.state;
+  double speed = st.wind.norm();
+  for (std::size_t b = 0; b < m.bodies().size(); ++b) {
+    const panel::BodyState& bs = st.bodies[b];
+    double radius = 0.0;
+    for (std::size_t s = 0; s < m.bodies()[b].surfaces.size(); ++s)
+      for (const auto& x : bs.surface_nodes.empty() ? m.bodies()[b].surfaces[s].nodes() : bs.surface_nodes[s])
+        radius = std::max(radius, x.norm());
+    speed = std::max(speed, st.wind.norm() + bs.velocity.norm() + bs.angular_velocity.norm() * radius);
+  }
+  double row = std::numeric_limits<double>::infinity();
+  for (const auto& topo : m.wakes())
+    row = std::min(row, solver_->options().wake.row_length > 0 ? solver_->options().wake.row_length
+                                                               : 0.1 * topo.mean_chord);
+  const double travel = 2.0 * speed * dt;
+  if (!(travel <= kMaxRowsPerStep * row))
+    invalid("dt = " + num(dt) + ": the wake would travel about " + num(travel) + " m in one step, more than " +
+            num(kMaxRowsPerStep) + " wake rows of " + num(row) + " m: take smaller steps");
 }
 
 LoadsResult Session::loads(const std::map<std::string, Vector3>& moment_points) const {

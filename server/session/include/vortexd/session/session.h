@@ -176,7 +176,8 @@ class Session {
   /// "unknown body 'x'", "unknown mode 'u' of body 'kite'", non-finite values, node count.
   void set_state(const StateUpdate& update);
 
-  /// See the header comment. kInvalidArgument for dt <= 0 or non-finite; kAborted for an index
+  /// See the header comment. kInvalidArgument for dt <= 0 or non-finite, or so large that the
+  /// wake would travel more than 10000 wake rows in one step; kAborted for an index
   /// mismatch; kCancelled if cancel() turns true before the step commits; kInternal if the
   /// solver fails. moment_points: per body name, W; others use the body's default.
   StepResult step(double dt, std::uint64_t expected_index,
@@ -217,6 +218,7 @@ class Session {
   using Snapshot = SessionSnapshot;
   void check_snapshot(const Snapshot& s, const std::string& what) const;
   Info info_of(const Snapshot& s, int saved_states) const;
+  void check_travel(double dt) const;
   /// Writes a mutation to the store (no-op without one) before the caller commits it.
   void persist(const Snapshot* now, const Snapshot* now_after, const std::string* add_id,
                std::vector<std::string> drop, std::uint64_t counter, int saved_after);
