@@ -224,6 +224,7 @@ struct Cosimulation::Parts {
         case Steering::kConstant: p.command = std::clamp(o.constant_u, -1.0, 1.0); break;
         case Steering::kPath: p.command = t >= o.controller_start ? p.control.u : 0.0; break;
       }
+      if (p.held(t)) p.command = 0.0;  // no steering while the kite is held
       // The actuator moves towards the command, du/dt = clamp((u_cmd - u) / tau, -rate, rate)
       // (explicit Euler; h <= tau / 10 in use), and the session gets the shape at t + h, where
       // it evaluates the loads: its -rho dmu/dt then sees (u(t+h) - u(t)) / h, the true rate,

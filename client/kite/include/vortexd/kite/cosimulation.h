@@ -91,7 +91,7 @@ struct CosimOptions {
   // Steering.
   Steering steering = Steering::kPath;
   double constant_u = 0.0;
-  double controller_start = 0.0; ///< s (after hold_time is sensible)
+  double controller_start = 0.0; ///< s; the command is 0 before it and during hold_time
   /// Steering actuator: du/dt = clamp((u_cmd - u) / tau, -rate, rate), u in [-1, 1]. A step
   /// change of the deformation between two steps would reach the pressure as -rho dmu/dt ~ du/h,
   /// unbounded as the master halves h; a finite actuator rate keeps it bounded.
