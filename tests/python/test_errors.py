@@ -180,7 +180,7 @@ def test_every_status_code_maps_to_its_class(code):
 def test_internal_from_the_server_is_raised_not_retried(client, monkeypatch):
     calls = []
 
-    def internal(request, timeout=None):
+    def internal(request, timeout=None, metadata=None):
         calls.append(timeout)
         raise FakeCall(grpc.StatusCode.INTERNAL, "solver failed: boom")
 

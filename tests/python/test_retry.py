@@ -25,14 +25,16 @@ class Lossy:
     def __init__(self, method, lose=1, forward=True):
         self.method, self.lose, self.forward = method, lose, forward
         self.calls = []
+        self.metadata = []
 
-    def __call__(self, request, timeout=None):
+    def __call__(self, request, timeout=None, metadata=None):
         self.calls.append((request.SerializeToString(), timeout))
+        self.metadata.append(tuple(metadata or ()))
         if len(self.calls) <= self.lose:
             if self.forward:
-                self.method(request, timeout=timeout)
+                self.method(request, timeout=timeout, metadata=metadata)
             raise Unavailable()
-        return self.method(request, timeout=timeout)
+        return self.method(request, timeout=timeout, metadata=metadata)
 
 
 def lossy(client, rpc, monkeypatch, **kw):
@@ -145,3 +147,15 @@ def test_only_unavailable_is_retried(quick, monkeypatch):
         with pytest.raises(vortexd.InvalidArgument):
             s.step(-1.0)
         assert len(w.calls) == 1
+
+
+def test_session_calls_name_their_session_for_the_router(quick, monkeypatch):
+    """Every session call carries x-vortexd-session (deploy/README.md, session affinity);
+    CreateSession carries none."""
+    create = lossy(quick, "CreateSession", monkeypatch, lose=0)
+    with quick.create_session([small_wing()], density=1.2) as s:
+        step = lossy(quick, "Step", monkeypatch, lose=0)
+        s.set_wind(WIND)
+        s.step(0.01)
+        assert ("x-vortexd-session", s.id) in step.metadata[0]
+    assert not any(k == "x-vortexd-session" for k, _ in create.metadata[0])

@@ -27,6 +27,8 @@ Contract
   After the last attempt the :class:`~vortexd.errors.Unavailable` error is raised.
 - Thread-safety: a Client may be shared between threads; a Session must be used by one thread
   at a time.
+- Routing: every session call also sends ``x-vortexd-session: <session id>`` (as the C++ client),
+  which the nginx router of deploy/ uses to reach the replica that holds the session.
 - Security: ``token=`` sends the metadata ``authorization: Bearer <token>`` with every call
   (a daemon with ``--auth-tokens``). TLS: ``root_certificates=`` (PEM bytes of the CA that
   signed the daemon's certificate; ``tls=True`` alone uses gRPC's default roots), plus
@@ -143,9 +145,16 @@ class Client:
         attempts = 1 + self.retries if retry else 1
         backoff = self.retry_backoff
         attempt = 0
+        # Session calls name their session in metadata, so a router in front of several replicas
+        # (deploy/README.md, "Session affinity") sends them to the replica that holds it.
+        kwargs = self._call_kwargs
+        session_id = getattr(request, "session_id", "")
+        if session_id and rpc != "CreateSession":
+            metadata = tuple(kwargs.get("metadata", ())) + (("x-vortexd-session", session_id),)
+            kwargs = {**kwargs, "metadata": metadata}
         while True:
             try:
-                return method(request, timeout=timeout, **self._call_kwargs)
+                return method(request, timeout=timeout, **kwargs)
             except grpc.RpcError as e:
                 code = e.code() if hasattr(e, "code") else None
                 if attempt > 0 and ok_on_retry is not None and code == ok_on_retry:
