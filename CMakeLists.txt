@@ -34,6 +34,18 @@ add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(tether)
 
+# find_package(vortexd) for other CMake projects: `cmake --install build/release --prefix P`,
+# then CMAKE_PREFIX_PATH=P and target_link_libraries(app vortexd::client) (or vortexd::panel,
+# vortexd::cosim, vortexd::proto). Tested by tests/consumer.
+include(CMakePackageConfigHelpers)
+install(EXPORT vortexdTargets NAMESPACE vortexd:: DESTINATION lib/cmake/vortexd FILE vortexdTargets.cmake)
+configure_package_config_file(cmake/vortexdConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/vortexdConfig.cmake
+  INSTALL_DESTINATION lib/cmake/vortexd)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vortexdConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vortexdConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/vortexdConfigVersion.cmake
+  DESTINATION lib/cmake/vortexd)
+
 if(VORTEXD_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -24,5 +24,16 @@ target_link_libraries(vortexd_cosim PUBLIC Eigen3::Eigen)
 target_compile_features(vortexd_cosim PUBLIC cxx_std_20)
 set_target_properties(vortexd_cosim PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+# Installed for find_package(vortexd) (see the top-level CMakeLists.txt): vortexd::client (with
+# vortexd::proto) and vortexd::cosim, and their headers.
+set_target_properties(vortexd_cosim PROPERTIES EXPORT_NAME cosim)
+install(TARGETS vortexd_cosim EXPORT vortexdTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/vortexd/cosim DESTINATION include/vortexd)
+if(TARGET vortexd_client)
+  set_target_properties(vortexd_client PROPERTIES EXPORT_NAME client)
+  install(TARGETS vortexd_client EXPORT vortexdTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
+  install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/vortexd/client DESTINATION include/vortexd)
+endif()
+
 # The tethered-kite co-simulation (KITE.md): kite mesh, controller, coupling, vortexd-kite.
 add_subdirectory(kite)

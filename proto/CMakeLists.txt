@@ -28,8 +28,15 @@ endforeach()
 add_library(vortexd_proto ${_srcs} status_code_name.cpp)
 add_library(vortexd::proto ALIAS vortexd_proto)
 target_include_directories(vortexd_proto PUBLIC $<BUILD_INTERFACE:${_gen}>
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(vortexd_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 # Generated code is not ours to lint.
 target_compile_options(vortexd_proto PRIVATE -w)
 set_target_properties(vortexd_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Installed for find_package(vortexd) (see the top-level CMakeLists.txt): the library, the
+# generated headers and the status-name header.
+set_target_properties(vortexd_proto PROPERTIES EXPORT_NAME proto)
+install(TARGETS vortexd_proto EXPORT vortexdTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
+install(DIRECTORY ${_gen}/vortexd DESTINATION include FILES_MATCHING PATTERN "*.pb.h")
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/vortexd DESTINATION include)

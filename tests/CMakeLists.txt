@@ -24,3 +24,9 @@ if(TARGET vortexd AND TARGET hello_vortexd)
                    $<TARGET_FILE:hello_vortexd>)
   set_tests_properties(ClientExample.HelloVortexd PROPERTIES TIMEOUT 120)
 endif()
+if(TARGET vortexd AND TARGET vortexd_client)
+  # Another CMake project builds against the installed vortexd with find_package(vortexd).
+  add_test(NAME Consumer.FindPackage
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${CMAKE_BINARY_DIR} $<TARGET_FILE:vortexd>)
+  set_tests_properties(Consumer.FindPackage PROPERTIES TIMEOUT 300)
+endif()

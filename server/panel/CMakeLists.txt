@@ -28,3 +28,8 @@ target_include_directories(vortexd_panel PUBLIC
 target_link_libraries(vortexd_panel PUBLIC Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)
 target_compile_features(vortexd_panel PUBLIC cxx_std_20)
 set_target_properties(vortexd_panel PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Installed for find_package(vortexd) (see the top-level CMakeLists.txt).
+set_target_properties(vortexd_panel PROPERTIES EXPORT_NAME panel)
+install(TARGETS vortexd_panel EXPORT vortexdTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/vortexd DESTINATION include)
