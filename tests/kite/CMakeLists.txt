@@ -7,3 +7,8 @@ if(TARGET vortexd AND TARGET vortexd_kite)
   add_dependencies(test_kite vortexd)
   gtest_discover_tests(test_kite DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endif()
+if(TARGET vortexd-kite)
+  # The README's main command, short: vortexd-kite with its own daemon, CSV, summary, plots.
+  add_test(NAME KiteProgram.ShortFlight COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_program.sh $<TARGET_FILE:vortexd-kite>)
+  set_tests_properties(KiteProgram.ShortFlight PROPERTIES TIMEOUT 300)
+endif()
