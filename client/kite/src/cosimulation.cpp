@@ -61,7 +61,7 @@ struct Cosimulation::Parts {
   std::unique_ptr<cosim::Master> master;
 
   // Coupling variables.
-  double u = 0;          // steering input the session sees over the current step: actuator at t
+  double u = 0;          // steering amplitude the session gets for the current step: u(t + h)
   double actuator = 0;   // actuator state u(t) (advanced by the steering simulator)
   double command = 0;    // u_cmd of the last step
   Controller::Output control;
