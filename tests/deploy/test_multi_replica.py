@@ -14,7 +14,7 @@ Checks, failing with a message (exit 1) on the first violation:
 3. A session call without the header may land elsewhere: the wrong replica answers NOT_FOUND
    naming the owner (the header is what routes).
 4. SIGTERM one replica (exit 0 after draining): its sessions now fail through the proxy with
-   UNAVAILABLE and a message naming the replica and saying that sessions live in memory only;
+   UNAVAILABLE and a message naming the replica and saying it is unavailable;
    the other replicas' sessions keep stepping; new sessions land on the survivors only.
 Prints the figures (sessions per replica, timings).
 """
@@ -189,8 +189,8 @@ def main():
             except grpc.RpcError as e:
                 check(e.code() == grpc.StatusCode.UNAVAILABLE,
                       f"{sid} of stopped {victim}: {e.code()} {e.details()!r}, expected UNAVAILABLE")
-                check(f"replica '{victim}'" in e.details() and "memory only" in e.details(),
-                      f"message should name replica {victim} and say sessions live in memory only: {e.details()!r}")
+                check(f"replica '{victim}'" in e.details() and "unavailable" in e.details(),
+                      f"message should name replica {victim} and say it is unavailable: {e.details()!r}")
                 failure_messages.add(e.details())
         for r in REPLICAS:
             if r == victim:

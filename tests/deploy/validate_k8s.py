@@ -219,6 +219,14 @@ def validate(docs, check_router_render=True):
             errors.append(f"{where}: selector {sel} does not match the template labels {pod_labels(w)}")
         pod = w["spec"]["template"]["spec"]
         volumes = {v["name"]: v for v in pod.get("volumes", [])}
+        # A StatefulSet's volumeClaimTemplates are volumes of its pods too (one PVC per replica).
+        claims = {t.get("metadata", {}).get("name"): t for t in w["spec"].get("volumeClaimTemplates", [])}
+        for name, t in claims.items():
+            if not name:
+                errors.append(f"{where}: a volumeClaimTemplate has no metadata.name")
+            spec = t.get("spec", {})
+            if not spec.get("accessModes") or "storage" not in spec.get("resources", {}).get("requests", {}):
+                errors.append(f"{where}: volumeClaimTemplate {name} needs accessModes and resources.requests.storage")
         for v in volumes.values():
             if "configMap" in v and v["configMap"]["name"] not in configmaps:
                 errors.append(f"{where}: volume {v['name']} references missing ConfigMap {v['configMap']['name']}")
@@ -227,7 +235,7 @@ def validate(docs, check_router_render=True):
         numbers = {p["containerPort"] for p in ports}
         for c in pod["containers"]:
             for m in c.get("volumeMounts", []):
-                if m["name"] not in volumes:
+                if m["name"] not in volumes and m["name"] not in claims:
                     errors.append(f"{where}: container {c['name']} mounts unknown volume {m['name']}")
             for probe in ("readinessProbe", "livenessProbe", "startupProbe"):
                 p = c.get(probe)

@@ -15,7 +15,8 @@ data:
     # RestoreState, CloseSession). The header's prefix names the replica; calls without the header
     # (CreateSession, ListSessions, ServerInfo, health) go round-robin to any replica.
     # Failure. A session's replica that cannot be reached is answered here with UNAVAILABLE (14) and a
-    # message naming the replica: sessions live in memory only, a stopped replica's sessions are gone.
+    # message naming the replica: with a data-dir the replica recovers its sessions when it is back,
+    # without one they are gone.
     # An unknown prefix goes round-robin and the replica answers NOT_FOUND naming the owner it saw.
 
     map $http_x_vortexd_session $vortexd_replica {
@@ -32,7 +33,7 @@ data:
     }
 
     map $vortexd_replica $vortexd_unavailable_message {
-        default "vortexd router: replica '$vortexd_replica' holding this session is unavailable; sessions live in memory only (no durable store), so a stopped replica's sessions are lost: create a new session";
+        default "vortexd router: replica '$vortexd_replica' holding this session is unavailable; a replica with a data-dir recovers its sessions when it restarts (retry later), one without loses them (create a new session)";
         "" "vortexd router: no vortexd replica is reachable";
     }
 

@@ -11,7 +11,8 @@ data:
     # (router, NetworkPolicy) is the boundary here. For TLS and tokens see deploy/README.md
     # ("Durability and security"): tls-cert, tls-key, auth-tokens, then drop this line.
     allow-insecure-remote = true
-    # Durable sessions on the data volume: data-dir = "/var/lib/vortexd"
+    # Durable sessions on the replica's persistent volume (volumeClaimTemplates "data").
+    data-dir = "/var/lib/vortexd"
     # Below terminationGracePeriodSeconds (45) of the StatefulSet.
     drain-timeout = 30
     max-sessions = 64

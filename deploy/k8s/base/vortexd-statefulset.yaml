@@ -1,8 +1,9 @@
 # The replicas: vortexd-0, vortexd-1, ... each reachable as
 # vortexd-N.vortexd-headless.vortexd.svc.cluster.local. Session ids are "vortexd-N.<id>".
-# Sessions live in memory only: a replica that restarts loses its sessions (the router answers
-# UNAVAILABLE while it is away, the replica NOT_FOUND once back). The data volume is where a
-# durable session store will live; replace the emptyDir by a volumeClaimTemplate then.
+# Sessions are durable per replica (data-dir on the replica's own PersistentVolumeClaim
+# "data-vortexd-N"): a replica that restarts comes back under the same name and id and recovers
+# its sessions before it reports ready; while it is away the router answers UNAVAILABLE for
+# them. Sessions do not move to another replica (each store belongs to one replica).
 apiVersion: apps/v1
 kind: StatefulSet
 metadata:
@@ -94,7 +95,15 @@ spec:
         - name: config
           configMap:
             name: vortexd-config
-        - name: data
-          emptyDir: {}
         - name: tmp
           emptyDir: {}
+  volumeClaimTemplates:
+    - metadata:
+        name: data
+        labels:
+          app.kubernetes.io/name: vortexd
+      spec:
+        accessModes: ["ReadWriteOnce"]
+        resources:
+          requests:
+            storage: 10Gi
