@@ -923,7 +923,9 @@ TEST(Service, ConcurrentClientsMatchSerialReplay) {
   struct Slot {
     std::mutex mutex;  // client side: one call per session at a time, so indices stay correct
     std::string id;
-    std::uint64_t next = 0;
+    // Written under mutex; atomic because a thread holding one slot's mutex checks whether the
+    // other slot of its pair is done (a data race on a plain integer, found by TSan).
+    std::atomic<std::uint64_t> next{0};
     v1::StepResponse last;
   };
   std::array<Slot, kSessions> slots;
@@ -960,15 +962,15 @@ TEST(Service, ConcurrentClientsMatchSerialReplay) {
         }
         v1::StepRequest request;
         request.set_session_id(slot.id);
-        request.set_dt(dt_of(slot.next));
-        request.set_step_index(slot.next);
+        request.set_dt(dt_of(slot.next.load()));
+        request.set_step_index(slot.next.load());
         v1::StepResponse response;
         const grpc::Status s = stub->Step(context().get(), request, &response);
         ++calls;
         if (!s.ok() || response.replayed() || response.step_index() != slot.next + 1) {
           const std::lock_guard<std::mutex> errors_lock(errors_mutex);
           errors.push_back("thread " + std::to_string(t) + " session " + std::to_string(pair[turn % 2]) +
-                           " step " + std::to_string(slot.next) + ": " + text(s) +
+                           " step " + std::to_string(slot.next.load()) + ": " + text(s) +
                            (response.replayed() ? " (replayed)" : ""));
           stop = true;
           return;
@@ -985,7 +987,7 @@ TEST(Service, ConcurrentClientsMatchSerialReplay) {
   Api api(daemon);
   for (int s = 0; s < kSessions; ++s) {
     SCOPED_TRACE("session " + std::to_string(s));
-    ASSERT_EQ(slots[s].next, kSteps);
+    ASSERT_EQ(slots[s].next.load(), kSteps);
     Engine engine(wing_body("wing", kSmallWing), wind_of(s));
     std::vector<vp::BodyLoads> want;
     for (std::uint64_t k = 0; k < kSteps; ++k) want = engine.step(dt_of(k));
