@@ -195,3 +195,37 @@ TEST(Unsteady, BadStepIsRejectedAndLeavesTheStateAlone) {
   EXPECT_EQ(s.doublet, before.doublet);
   EXPECT_EQ(s.time, before.time);
 }
+
+// A huge dt (tests/fuzz found 1e189) must not overflow the engine's wake row count: step()
+// refuses it with std::invalid_argument naming dt, and the State is unchanged.
+TEST(Unsteady, HugeStepIsRefusedBeforeTheWakeRowCountOverflows) {
+  Solver solver(model_of(validation_wing(8, 4)), Options{});
+  State s = solver.initial_state();
+  s.wind = wind_at(10.0, 2.0 * kDeg);
+  solver.step(s, 0.01);
+  const State before = s;
+  // Row length 0.1 m (0.1 chord): 1e189 s, 1e6 s and 2e3 s of 10 m/s wind are all far more
+  // than kMaxKuttaCutRows rows.
+  for (double dt : {1e189, 1e6, 2e3}) {
+    try {
+      solver.step(s, dt);
+      ADD_FAILURE() << "dt = " << dt << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("dt = "), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(s.step_index, before.step_index);
+    EXPECT_EQ(s.time, before.time);
+    EXPECT_EQ(s.doublet, before.doublet);
+    EXPECT_EQ(s.wakes[0].nodes, before.wakes[0].nodes);
+  }
+  // The guard itself: a Kutta row of 1e12 row lengths is refused by cut_kutta_row, unchanged.
+  WakeState w = s.wakes[0];
+  for (int k = 0; k < w.slots; ++k) w.node(1, k) = w.node(0, k) + Vector3(1e11, 0, 0);
+  const WakeState w0 = w;
+  EXPECT_THROW(cut_kutta_row(w, solver.model().wakes()[0], 0.1), std::invalid_argument);
+  EXPECT_EQ(w.nodes, w0.nodes);
+  EXPECT_EQ(w.strength, w0.strength);
+  // A large but legitimate step (about 100 rows) is still taken.
+  EXPECT_NO_THROW(solver.step(s, 1.0));
+  EXPECT_EQ(s.step_index, before.step_index + 1);
+}

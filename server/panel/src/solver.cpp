@@ -843,6 +843,13 @@ SolveSummary Solver::step(State& state, double dt, const std::function<bool()>& 
     WakeState& ws = next.wakes[w];
     const std::vector<Vector3> te = trailing_edge_positions(ctx, next, topos[w]);
     for (int k = 0; k < ws.slots; ++k) ws.node(0, k) = te[k];
+    // Refuse a dt whose travel would cut the Kutta row into more than kMaxKuttaCutRows rows
+    // (tests/fuzz: dt = 1e189 overflowed the int row count); next is a copy, state unchanged.
+    const double rows = kutta_cut_rows(ws, row_length(ctx, topos[w]));
+    if (!(rows <= kMaxKuttaCutRows))
+      bad("dt = " + num(dt) + ": the wake of body '" + model_->bodies()[topos[w].body].name +
+          "' would shed " + num(rows) + " rows of " + num(row_length(ctx, topos[w])) +
+          " m in one step, more than " + num(kMaxKuttaCutRows) + ": take smaller steps");
     cut_kutta_row(ws, topos[w], row_length(ctx, topos[w]));
     merge_far_wake(ws, topos[w], options_.wake.max_rows, &change);
   }

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <string>
 
 namespace vortexd::panel {
 
@@ -43,7 +46,9 @@ void unfreeze_steady_wake(WakeState& wake, const WakeTopology& topo, double row_
   wake.steady = false;
   if (wake.rows() != 1) return;
   const double length = kutta_row_length(wake);
-  const int rows = std::clamp(static_cast<int>(length / row_length), 1, max_rows);
+  // Clamp in double before the cast: length / row_length may exceed INT_MAX.
+  const int rows = static_cast<int>(
+      std::clamp(std::floor(length / row_length), 1.0, static_cast<double>(std::max(max_rows, 1))));
   if (rows == 1) return;
   const int S = wake.slots;
   std::vector<Vector3> first(wake.nodes.begin(), wake.nodes.begin() + S);
@@ -64,10 +69,21 @@ void unfreeze_steady_wake(WakeState& wake, const WakeTopology& topo, double row_
   for (int r = 0; r < rows; ++r) wake.strength.insert(wake.strength.end(), kutta.begin(), kutta.end());
 }
 
+double kutta_cut_rows(const WakeState& wake, double row_length) {
+  return std::floor(kutta_row_length(wake) / row_length);
+}
+
 int cut_kutta_row(WakeState& wake, const WakeTopology& topo, double row_length) {
   const double length = kutta_row_length(wake);
   if (length < 2.0 * row_length) return 0;
-  const int m = static_cast<int>(length / row_length);
+  const double rows = std::floor(length / row_length);
+  if (!(rows <= kMaxKuttaCutRows)) {  // also NaN / inf; checked before the cast to int
+    std::ostringstream msg;
+    msg << "cut_kutta_row: the Kutta row (" << length << " m) would be cut into " << rows
+        << " rows of " << row_length << " m, more than " << kMaxKuttaCutRows;
+    throw std::invalid_argument(msg.str());
+  }
+  const int m = static_cast<int>(rows);
   const int S = wake.slots;
   const std::size_t nseg = topo.segment_slots.size();
   std::vector<Vector3> inserted;

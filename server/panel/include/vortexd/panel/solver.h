@@ -37,7 +37,8 @@
 // threads; results are independent of the thread count.
 //
 // Errors: std::invalid_argument for bad arguments (dt <= 0, non-finite or mismatched state),
-// with the field named; std::runtime_error if the linear solve fails; Cancelled if the cancel
+// with the field named, and for a dt so large that a wake would shed more than
+// kMaxKuttaCutRows (wake.h, 100000) rows in one step (the message names dt); std::runtime_error if the linear solve fails; Cancelled if the cancel
 // check turns true (it is polled between the phases of a step). On any throw the State is
 // unchanged.
 #pragma once

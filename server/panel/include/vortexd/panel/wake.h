@@ -44,7 +44,18 @@ void make_steady_wake(WakeState& wake, const WakeTopology& topo, const std::vect
 void unfreeze_steady_wake(WakeState& wake, const WakeTopology& topo, double row_length,
                           int max_rows);
 
+/// Most rows one cut of the Kutta row may make (kutta_row_length / row_length). A legitimate
+/// step sheds a few rows (the session layer refuses steps of more than 10000 rows of travel);
+/// 100000 rows would already mean millions of wake nodes and merged panels in one step.
+inline constexpr double kMaxKuttaCutRows = 100000;
+
+/// Number of rows floor(kutta_row_length / row_length) the Kutta row would be cut into, as a
+/// double (no cast: it may be huge, infinite or NaN for an absurd step).
+double kutta_cut_rows(const WakeState& wake, double row_length);
+
 /// Cuts the Kutta row when it is at least twice row_length; returns the number of rows added.
+/// Throws std::invalid_argument (wake unchanged) if it would make more than kMaxKuttaCutRows
+/// rows or the count is not finite.
 int cut_kutta_row(WakeState& wake, const WakeTopology& topo, double row_length);
 
 /// What a remeshing removed and added, for the dphi/dt correction of the solver.
