@@ -14,12 +14,35 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="${JOBS:-2}"
 stages="${SANITIZERS:-asan tsan fuzz}"
-# The numerically heavy panel tests (validation wing polars, elliptic wing, long impulsive
-# starts, sphere refinement, invariance scenes): 4-10x slower under ASan, no new code paths.
-ASAN_EXCLUDE='^(ValidationWing|EllipticWing|SphereFlow|Invariance)\.|^Unsteady\.(ImpulsiveStart|MixedStepSizes|TinySteps)|^Service\.ValidationWingMatchesEngineBitwise$|^Deploy\.Dockerfile$'
+# Not run under ASan (each is run by deploy/test.sh in the release build):
+# - the numerically heavy panel tests (validation wing polars, elliptic wing, long impulsive
+#   starts, sphere refinement, invariance scenes): 4-10x slower under ASan, no new code paths;
+# - KiteCosim.ParkedKiteMatchesTheForceBalance, .OppositeSteeringMirrorsTheTrajectory,
+#   .HalvingTheLargestStepChangesMeansByLessThanTwoPercent: about 20 s each in release, several
+#   minutes under ASan, the same client/kite, tether and session code paths as
+#   KiteCosim.ForcedRejectionsGiveTheSameTrajectoryBitForBit (kept, with KiteGeometry.*,
+#   KiteSystem.*, KiteController.*);
+# - Service.SigtermFinishesTheCallInFlight: a timing test (the first step of a 2928-panel wing
+#   must finish within the daemon's 30 s shutdown grace; under ASan on a loaded 2-core machine it
+#   does not: SIGKILL, status -9); the shutdown path itself runs in Service.SigtermExitsZero;
+# - Consumer.FindPackage: installs the (sanitized) static libraries and links an outside
+#   project with its own flags, without the sanitizer runtimes: undefined __asan_*/__ubsan_*;
+# - Deploy.Dockerfile: checks the shipped binaries' shared libraries, and sanitized binaries
+#   also link libasan/libubsan.
+ASAN_EXCLUDE='^(ValidationWing|EllipticWing|SphereFlow|Invariance)\.|^Unsteady\.(ImpulsiveStart|MixedStepSizes|TinySteps)|^Service\.ValidationWingMatchesEngineBitwise$|^KiteCosim\.(ParkedKiteMatchesTheForceBalance|OppositeSteeringMirrorsTheTrajectory|HalvingTheLargestStepChangesMeansByLessThanTwoPercent)$|^Service\.SigtermFinishesTheCallInFlight$|^Consumer\.FindPackage$|^Deploy\.Dockerfile$'
 supp="$PWD/tests/sanitizers"
 t0=$(date +%s)
-stamp() { echo "test-sanitizers: $1 ($(( $(date +%s) - t0 )) s)"; }
+# Wall time and the CPU time (user + sys) of everything run so far: on a loaded machine the wall
+# time is an upper bound, CPU / 2 estimates a dedicated 2-core machine.
+cpu_now() {  # sets cpu; `times` must run in this shell, not in a $(...) subshell
+  local f
+  f=$(mktemp)
+  times >"$f"  # line 2: the user and sys time of this shell's children
+  cpu=$(awk 'function s(x) { sub(/s$/, "", x); split(x, a, "m"); return a[1] * 60 + a[2] }
+             NR == 2 { printf "%d", s($1) + s($2) }' "$f")
+  rm -f "$f"
+}
+stamp() { cpu_now; echo "test-sanitizers: $1 ($(( $(date +%s) - t0 )) s, CPU $cpu s)"; }
 
 if [[ " $stages " == *" asan "* ]]; then
   stamp "ASan + UBSan: configure and build build/asan"

@@ -28,7 +28,9 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 status=0
 "$build/bin/fuzz_service" "$work/corpus" -max_total_time="$seconds" -print_final_stats=1 \
   -max_len=65536 -timeout=20 -rss_limit_mb=3072 -artifact_prefix="$work/" "$@" 2>"$work/fuzz.log" || status=$?
-grep -E "^#[0-9]+.*(DONE|pulse)|stat::|cov:|ERROR|SUMMARY|Test unit written" "$work/fuzz.log" | tail -20
+# (not libprotobuf's "[libprotobuf ERROR ...] invalid UTF-8" lines: the fuzzer's own inputs)
+grep -E "^#[0-9]+.*(DONE|pulse)|stat::|cov:|ERROR|SUMMARY|Test unit written" "$work/fuzz.log" |
+  grep -v '^\[libprotobuf ' | tail -20 || true
 last=$(grep -E "^#[0-9]+" "$work/fuzz.log" | tail -1 || true)
 echo "run_fuzz: ${seconds} s: ${last}"
 if [ "$status" -ne 0 ]; then
