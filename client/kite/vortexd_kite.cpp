@@ -25,6 +25,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "vortexd/client/client.h"
@@ -141,7 +142,9 @@ int main(int argc, char** argv) {
   app.add_option("--wake-row-length", o.wake_row_length, "wake row length, m (0: 0.1 mean chord)")->capture_default_str();
   app.add_option("--added-mass-samples", o.added_mass_samples, "steering amplitudes at which the added mass is measured")->capture_default_str();
   app.add_option("--added-mass-update", o.added_mass_update, "s between re-estimates of the added mass (0: once)")->capture_default_str();
-  app.add_option("--solver-threads", solver_threads, "panel-method threads (0: the daemon's default)")->capture_default_str();
+  app.add_option("--solver-threads", solver_threads,
+                 "panel-method threads (0: all cores for a local daemon, the daemon's default otherwise)")
+      ->capture_default_str();
   try {
     app.parse(argc, argv);
     if (steering == "parked") o.steering = vk::Steering::kParked;
@@ -167,7 +170,11 @@ int main(int argc, char** argv) {
     if (address.empty()) {
       if (daemon_binary.empty()) daemon_binary = vortexd::client::LocalDaemon::sibling_binary();
       std::vector<std::string> args = {"--log-level", "warn"};
-      if (solver_threads > 0) args.insert(args.end(), {"--solver-threads", std::to_string(solver_threads)});
+      // The local daemon serves this one session: give its solver every core (results do not
+      // depend on the thread count; 12 s of flight on 2 cores: 3.2 -> 2.3 s per simulated s).
+      const int threads = solver_threads > 0 ? solver_threads
+                                             : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+      args.insert(args.end(), {"--solver-threads", std::to_string(threads)});
       vortexd::client::LocalDaemon::Options lo;
       lo.log_to_stderr = true;
       local = std::make_unique<vortexd::client::LocalDaemon>(daemon_binary, args, lo);
