@@ -1,9 +1,8 @@
 #!/usr/bin/env bash
 # The sanitizer stage of CI (.ci/run calls it after deploy/test.sh):
-#   1. ASan + UBSan (CMakePresets "asan", GCC): build everything, run the CTest suite except the
-#      slowest panel validation tests (ASAN_EXCLUDE below: pure numerics, already run in the
-#      release suite; under ASan each takes minutes) and Deploy.Dockerfile (it checks the
-#      shipped binaries' shared libraries, and sanitized binaries also link libasan/libubsan).
+#   1. ASan + UBSan (CMakePresets "asan": clang, -O1, line tables only; about as fast to build as
+#      the release build): build everything, run the CTest suite except the six longest runs
+#      (ASAN_EXCLUDE below, each with its reason).
 #   2. ThreadSanitizer (preset "tsan", GCC): the concurrency test
 #      Service.ConcurrentClientsMatchSerialReplay and the durability unit tests, with
 #      tests/sanitizers/tsan.supp (Debian's uninstrumented gRPC / absl / protobuf / libgomp only).
@@ -14,22 +13,19 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs="${JOBS:-2}"
 stages="${SANITIZERS:-asan tsan fuzz}"
-# Not run under ASan (each is run by deploy/test.sh in the release build):
-# - the numerically heavy panel tests (validation wing polars, elliptic wing, long impulsive
-#   starts, sphere refinement, invariance scenes): 4-10x slower under ASan, no new code paths;
+# Not run under ASan (each is run by deploy/test.sh in the release build). Measured under this
+# build on 2 cores, the rest of the suite takes about 4 min; these six would add about 29 min:
+# - Unsteady.ImpulsiveStartConvergesToSteadyFixedWake{Prescribed,FreeWake} (516 s, 399 s) and
+#   Unsteady.TinyStepsDoNotDegenerateTheWake (110 s): long time-marching runs of the engine code
+#   that Unsteady.MixedStepSizes*, Invariance.* and the service tests run under ASan too;
 # - KiteCosim.ParkedKiteMatchesTheForceBalance, .OppositeSteeringMirrorsTheTrajectory,
-#   .HalvingTheLargestStepChangesMeansByLessThanTwoPercent: about 20 s each in release, several
-#   minutes under ASan, the same client/kite, tether and session code paths as
-#   KiteCosim.ForcedRejectionsGiveTheSameTrajectoryBitForBit (kept, with KiteGeometry.*,
-#   KiteSystem.*, KiteController.*);
-# - Service.SigtermFinishesTheCallInFlight: a timing test (the first step of a 2928-panel wing
-#   must finish within the daemon's 30 s shutdown grace; under ASan on a loaded 2-core machine it
-#   does not: SIGKILL, status -9); the shutdown path itself runs in Service.SigtermExitsZero;
-# - Consumer.FindPackage: installs the (sanitized) static libraries and links an outside
-#   project with its own flags, without the sanitizer runtimes: undefined __asan_*/__ubsan_*;
-# - Deploy.Dockerfile: checks the shipped binaries' shared libraries, and sanitized binaries
-#   also link libasan/libubsan.
-ASAN_EXCLUDE='^(ValidationWing|EllipticWing|SphereFlow|Invariance)\.|^Unsteady\.(ImpulsiveStart|MixedStepSizes|TinySteps)|^Service\.ValidationWingMatchesEngineBitwise$|^KiteCosim\.(ParkedKiteMatchesTheForceBalance|OppositeSteeringMirrorsTheTrajectory|HalvingTheLargestStepChangesMeansByLessThanTwoPercent)$|^Service\.SigtermFinishesTheCallInFlight$|^Consumer\.FindPackage$|^Deploy\.Dockerfile$'
+#   .HalvingTheLargestStepChangesMeansByLessThanTwoPercent (258 s, 207 s, 245 s): the same
+#   client/kite, tether and session code paths as KiteCosim.ForcedRejectionsGiveTheSameTrajectory-
+#   BitForBit (kept, with KiteGeometry.*, KiteSystem.*, KiteController.*, KiteProgram.*);
+# - Deploy.Dockerfile: checks that the image's runtime packages cover the shipped (GCC, libgomp)
+#   binaries' shared libraries; the clang binaries here link libomp5 instead.
+# Run them too with: ASAN_EXCLUDE='^Deploy\.Dockerfile$' bash deploy/test-sanitizers.sh
+ASAN_EXCLUDE="${ASAN_EXCLUDE:-^Unsteady\.(ImpulsiveStart|TinySteps)|^KiteCosim\.(ParkedKiteMatchesTheForceBalance|OppositeSteeringMirrorsTheTrajectory|HalvingTheLargestStepChangesMeansByLessThanTwoPercent)\$|^Deploy\.Dockerfile\$}"
 supp="$PWD/tests/sanitizers"
 t0=$(date +%s)
 # Wall time and the CPU time (user + sys) of everything run so far: on a loaded machine the wall

@@ -26,7 +26,10 @@ if(TARGET vortexd AND TARGET hello_vortexd)
 endif()
 if(TARGET vortexd AND TARGET vortexd_client)
   # Another CMake project builds against the installed vortexd with find_package(vortexd).
+  # The consumer is built with this build's compiler and global flags, as a real consumer of a
+  # sanitized build must be (the sanitizer runtimes come with -fsanitize at link time).
   add_test(NAME Consumer.FindPackage
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${CMAKE_BINARY_DIR} $<TARGET_FILE:vortexd>)
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${CMAKE_BINARY_DIR} $<TARGET_FILE:vortexd>
+                   ${CMAKE_CXX_COMPILER} "${CMAKE_CXX_FLAGS}" "${CMAKE_EXE_LINKER_FLAGS}")
   set_tests_properties(Consumer.FindPackage PROPERTIES TIMEOUT 300)
 endif()

@@ -279,7 +279,7 @@ struct RawMesh {
 class Parser {
  public:
   Parser(std::istream& in, const std::string& source, const GmshOptions& options)
-      : r_(in, source), source_(source), options_(options) {}
+      : r_(in, source), options_(options) {}
 
   RawMesh parse() {
     std::string name;
@@ -556,7 +556,6 @@ class Parser {
   }
 
   Reader r_;
-  const std::string& source_;
   const GmshOptions& options_;
   RawMesh mesh_;
 };
