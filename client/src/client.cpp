@@ -195,6 +195,9 @@ void Session::set_body(const std::string& body, const BodyKinematics& k) {
     q->set_z(k.attitude->z());
   }
   for (const auto& [name, a] : k.mode_amplitudes) (*b->mutable_mode_amplitudes())[name] = a;
+  for (const auto& x : k.node_positions) to_proto(x, b->add_node_positions());
+  for (const auto& [name, r] : k.mode_rates) (*b->mutable_mode_rates())[name] = r;
+  for (const auto& v : k.node_velocities) to_proto(v, b->add_node_velocities());
   auto r = c.call<v1::SetStateResponse>("SetState", true, [&](auto* ctx, auto* reply) {
     return c.stub->SetState(with_session(ctx, id_), req, reply);
   });

@@ -495,6 +495,15 @@ session::StateUpdate to_update(const v1::SetStateRequest& request) {
       bu.node_positions.push_back(vec(b.node_positions(k), item(p + ".node_positions", k)));
     if (!bu.mode_amplitudes.empty() && !bu.node_positions.empty())
       invalid(p + ": mode_amplitudes and node_positions are exclusive: give one of them");
+    for (const auto& [name, value] : b.mode_rates()) {
+      if (name.empty()) invalid(p + ".mode_rates: a key is empty");
+      bu.mode_rates[name] = finite(value, key(p + ".mode_rates", name));
+    }
+    bu.node_velocities.reserve(static_cast<std::size_t>(b.node_velocities_size()));
+    for (int k = 0; k < b.node_velocities_size(); ++k)
+      bu.node_velocities.push_back(vec(b.node_velocities(k), item(p + ".node_velocities", k)));
+    if (!bu.mode_rates.empty() && !bu.node_velocities.empty())
+      invalid(p + ": mode_rates and node_velocities are exclusive: give one of them");
     u.bodies.push_back(std::move(bu));
   }
   if (request.has_wind()) u.wind = vec(request.wind(), "wind");

@@ -1,6 +1,7 @@
 // Record encoding and decoding; see record.h for the layout and the contract.
 #include "vortexd/session/record.h"
 
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <cstring>
@@ -103,9 +104,10 @@ class Reader {
     std::uint32_t stored = 0;
     std::memcpy(&stored, record.data() + record.size() - kTrailer, 4);
     if (stored != crc32(record.substr(0, record.size() - kTrailer))) lost("checksum mismatch");
-    if (version != kFormatVersion)
+    if (version < kOldestFormatVersion || version > kFormatVersion)
       lost("format version " + std::to_string(version) + " (this daemon reads " +
-           std::to_string(kFormatVersion) + ")");
+           std::to_string(kOldestFormatVersion) + " to " + std::to_string(kFormatVersion) + ")");
+    version_ = version;
     if (reserved != 0) lost("reserved header bits set");
     p_ = record.data() + kHeader;
     end_ = record.data() + record.size() - kTrailer;
@@ -173,8 +175,10 @@ class Reader {
   void done() const {
     if (p_ != end_) lost(std::to_string(end_ - p_) + " trailing bytes");
   }
+  std::uint16_t version() const { return version_; }
 
  private:
+  std::uint16_t version_ = kFormatVersion;
   const char* p_ = nullptr;
   const char* end_ = nullptr;
 };
@@ -201,6 +205,8 @@ void write_state(Writer& w, const panel::State& s) {
     w.vec3(b.angular_velocity);
     w.count(b.surface_nodes.size());
     for (const auto& nodes : b.surface_nodes) w.vec3s(nodes);
+    w.count(b.surface_node_velocities.size());  // (version >= 2)
+    for (const auto& v : b.surface_node_velocities) w.vec3s(v);
   }
   w.count(s.wakes.size());
   for (const auto& wk : s.wakes) {
@@ -231,6 +237,10 @@ panel::State read_state(Reader& r) {
     b.angular_velocity = r.vec3();
     b.surface_nodes.resize(r.count(8));
     for (auto& nodes : b.surface_nodes) nodes = r.vec3s();
+    if (r.version() >= 2) {
+      b.surface_node_velocities.resize(r.count(8));
+      for (auto& v : b.surface_node_velocities) v = r.vec3s();
+    }
   }
   s.wakes.resize(r.count(8 + 8 + 8 + 1));
   for (auto& wk : s.wakes) {
@@ -340,6 +350,8 @@ std::string encode_snapshot(const SessionSnapshot& snapshot) {
   write_state(w, snapshot.state);
   w.count(snapshot.amplitudes.size());
   for (const auto& a : snapshot.amplitudes) w.doubles(a.data(), a.size());
+  w.count(snapshot.rates.size());  // (version >= 2)
+  for (const auto& a : snapshot.rates) w.doubles(a.data(), a.size());
   w.f64(snapshot.last_dt);
   w.boolean(snapshot.last_step.has_value());
   if (snapshot.last_step) {
@@ -362,6 +374,13 @@ SessionSnapshot decode_snapshot(std::string_view bytes) {
   out.state = read_state(r);
   out.amplitudes.resize(r.count(8));
   for (auto& a : out.amplitudes) a = r.doubles();
+  if (r.version() >= 2) {
+    out.rates.resize(r.count(8));
+    for (auto& a : out.rates) a = r.doubles();
+  } else {
+    out.rates = out.amplitudes;
+    for (auto& a : out.rates) std::fill(a.begin(), a.end(), 0.0);
+  }
   out.last_dt = r.f64();
   if (r.boolean()) {
     StepResult s;

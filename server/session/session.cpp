@@ -99,6 +99,39 @@ std::vector<std::vector<Vector3>> deformed_nodes(const panel::Body& body,
   return out;
 }
 
+// All nodes of a body (surfaces concatenated, total_nodes(body) of them), split by surface.
+std::vector<std::vector<Vector3>> split_by_surface(const panel::Body& body,
+                                                   const std::vector<Vector3>& all) {
+  std::vector<std::vector<Vector3>> out(body.surfaces.size());
+  std::size_t offset = 0;
+  for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
+    const std::size_t n = body.surfaces[s].node_count();
+    out[s].assign(all.begin() + static_cast<std::ptrdiff_t>(offset),
+                  all.begin() + static_cast<std::ptrdiff_t>(offset + n));
+    offset += n;
+  }
+  return out;
+}
+
+// The sum of rate_k * displacement_k per node (B, m/s); empty when every rate is zero.
+std::vector<std::vector<Vector3>> deformation_velocities(const panel::Body& body,
+                                                         const std::vector<Mode>& modes,
+                                                         const std::vector<double>& rates) {
+  const bool any = std::any_of(rates.begin(), rates.end(), [](double r) { return r != 0.0; });
+  std::vector<std::vector<Vector3>> out;
+  if (!any) return out;
+  out.resize(body.surfaces.size());
+  for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
+    out[s].assign(body.surfaces[s].node_count(), Vector3::Zero());
+    for (std::size_t k = 0; k < modes.size(); ++k) {
+      if (rates[k] == 0.0) continue;
+      const auto& d = modes[k].displacement[s];
+      for (std::size_t v = 0; v < out[s].size(); ++v) out[s][v] += rates[k] * d[v];
+    }
+  }
+  return out;
+}
+
 // Moment points are validated before anything is computed or changed.
 void check_moment_points(const panel::Model& model, const std::map<std::string, Vector3>& points) {
   for (const auto& [name, p] : points) {
@@ -224,6 +257,7 @@ Session::Session(std::string id, SessionSetup setup, const Limits& limits)
   now_.amplitudes.resize(setups_.size());
   for (std::size_t b = 0; b < setups_.size(); ++b)
     now_.amplitudes[b].assign(setups_[b].modes.size(), 0.0);
+  now_.rates = now_.amplitudes;
   publish();
 }
 
@@ -297,6 +331,10 @@ void Session::check_snapshot(const Snapshot& s, const std::string& what) const {
   for (std::size_t b = 0; b < setups_.size(); ++b)
     if (s.amplitudes[b].size() != setups_[b].modes.size())
       lost("mode amplitudes of body '" + m.bodies()[b].name + "'");
+  if (s.rates.size() != setups_.size()) lost("mode rates for the wrong number of bodies");
+  for (std::size_t b = 0; b < setups_.size(); ++b)
+    if (s.rates[b].size() != setups_[b].modes.size())
+      lost("mode rates of body '" + m.bodies()[b].name + "'");
   if (s.last_step) {
     if (s.last_step->loads.size() != m.bodies().size() || s.last_step->bodies.size() != m.bodies().size())
       lost("the last step's loads");
@@ -319,7 +357,8 @@ void Session::recover(Snapshot now, std::deque<std::pair<std::string, Snapshot>>
 // Updates are applied in order to a copy of the snapshot; it is committed only when every one of
 // them (and the engine's check of the whole state) has passed. node_positions replace the shape
 // but keep the stored mode amplitudes; a later mode_amplitudes update rebuilds the shape from
-// the rest shape and all amplitudes. The stored last step is kept, so that a client retrying a
+// the rest shape and all amplitudes; node_velocities and mode_rates work the same way for the
+// deformation velocity. The stored last step is kept, so that a client retrying a
 // whole "SetState + Step" exchange still gets its replay.
 void Session::set_state(const StateUpdate& update) {
   const panel::Model& m = model();
@@ -379,6 +418,35 @@ void Session::set_state(const StateUpdate& update) {
         check_deformed(body, bs.surface_nodes, field + ".mode_amplitudes");
     }
 
+    if (!u.mode_rates.empty() && !u.node_velocities.empty())
+      invalid(field + ": mode_rates and node_velocities are mutually exclusive (body '" +
+              body.name + "')");
+    if (!u.mode_rates.empty()) {
+      std::vector<double>& rates = next.rates[b];
+      for (const auto& [name, r] : u.mode_rates) {
+        const std::string& wanted = name;
+        const auto it = std::find_if(modes.begin(), modes.end(),
+                                     [&](const Mode& mode) { return mode.name == wanted; });
+        if (it == modes.end()) invalid("unknown mode '" + name + "' of body '" + body.name + "'");
+        if (!std::isfinite(r))
+          invalid(field + ".mode_rates['" + name + "'] = " + num(r) + ": must be finite");
+        rates[static_cast<std::size_t>(it - modes.begin())] = r;
+      }
+      bs.surface_node_velocities = deformation_velocities(body, modes, rates);
+    }
+    if (!u.node_velocities.empty()) {
+      const std::size_t expected = total_nodes(body);
+      if (u.node_velocities.size() != expected)
+        invalid(field + ".node_velocities: expected " + std::to_string(expected) + ", got " +
+                std::to_string(u.node_velocities.size()) + " (all nodes of body '" + body.name +
+                "', surfaces concatenated)");
+      for (std::size_t v = 0; v < u.node_velocities.size(); ++v)
+        if (!u.node_velocities[v].allFinite())
+          invalid(field + ".node_velocities[" + std::to_string(v) +
+                  "] = " + vec(u.node_velocities[v]) + ": must be finite");
+      bs.surface_node_velocities = split_by_surface(body, u.node_velocities);
+    }
+
     if (!u.node_positions.empty()) {
       const std::size_t expected = total_nodes(body);
       if (u.node_positions.size() != expected)
@@ -389,14 +457,7 @@ void Session::set_state(const StateUpdate& update) {
         if (!u.node_positions[v].allFinite())
           invalid(field + ".node_positions[" + std::to_string(v) +
                   "] = " + vec(u.node_positions[v]) + ": must be finite");
-      std::vector<std::vector<Vector3>> nodes(body.surfaces.size());
-      std::size_t offset = 0;
-      for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
-        const std::size_t n = body.surfaces[s].node_count();
-        nodes[s].assign(u.node_positions.begin() + static_cast<std::ptrdiff_t>(offset),
-                        u.node_positions.begin() + static_cast<std::ptrdiff_t>(offset + n));
-        offset += n;
-      }
+      std::vector<std::vector<Vector3>> nodes = split_by_surface(body, u.node_positions);
       check_deformed(body, nodes, field + ".node_positions");
       bs.surface_nodes = std::move(nodes);
     }
@@ -458,7 +519,7 @@ StepResult Session::step(double dt, std::uint64_t expected_index,
   if (cancel && cancel()) fail(Code::kCancelled, "step cancelled before it committed");
 
   // Write ahead, then commit.
-  Snapshot committed{std::move(next), now_.amplitudes, result, dt};
+  Snapshot committed{std::move(next), now_.amplitudes, now_.rates, result, dt};
   persist(&committed, &committed, nullptr, {}, checkpoint_counter_, saved_states());
   now_ = std::move(committed);
   publish();
@@ -608,6 +669,8 @@ std::size_t state_bytes(const panel::State& s) {
   std::size_t n = sizeof(panel::State);
   for (const auto& b : s.bodies)
     for (const auto& nodes : b.surface_nodes) n += nodes.size() * sizeof(Vector3);
+  for (const auto& b : s.bodies)
+    for (const auto& v : b.surface_node_velocities) n += v.size() * sizeof(Vector3);
   for (const auto& w : s.wakes) n += w.nodes.size() * sizeof(Vector3) + w.strength.size() * sizeof(double);
   n += static_cast<std::size_t>(s.doublet.size() + s.source.size() + s.dphi_dt.size() + s.pressure.size()) *
        sizeof(double);

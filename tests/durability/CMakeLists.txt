@@ -12,7 +12,11 @@ if(TARGET vortexd)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crash_test.py --vortexd $<TARGET_FILE:vortexd> --kills 25)
   add_test(NAME Durability.CorruptSessionIsDataLoss
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/corruption_test.py --vortexd $<TARGET_FILE:vortexd>)
-  set_tests_properties(Durability.CrashKill Durability.CorruptSessionIsDataLoss PROPERTIES TIMEOUT 180)
+  # A store of record format version 1 (data/v1) is recovered and continues bit for bit.
+  add_test(NAME Durability.FormatVersion1StoreContinues
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/format_v1_test.py --vortexd $<TARGET_FILE:vortexd>)
+  set_tests_properties(Durability.CrashKill Durability.CorruptSessionIsDataLoss
+                       Durability.FormatVersion1StoreContinues PROPERTIES TIMEOUT 180)
 endif()
 if(TARGET vortexd_service)
   # Not a test: prints the cost of persistence per Step (see the file's header).

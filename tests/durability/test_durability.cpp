@@ -143,7 +143,7 @@ TEST(Durability, RecordLayoutMatchesEngineTypes) {
   EXPECT_EQ(sizeof(vortexd::panel::WakeState), 64u) << "panel::WakeState changed: update record.cpp";
   EXPECT_EQ(sizeof(vortexd::panel::BodyLoads), 264u) << "panel::BodyLoads changed: update record.cpp";
   EXPECT_EQ(sizeof(vortexd::panel::SolveSummary), 96u) << "panel::SolveSummary changed: update record.cpp";
-  EXPECT_EQ(sizeof(session::SessionSnapshot), 392u)
+  EXPECT_EQ(sizeof(session::SessionSnapshot), 416u)
       << "SessionSnapshot changed: update record.cpp";
 }
 
@@ -157,6 +157,7 @@ TEST(Durability, RecordRoundTripIsBitIdenticalAndEveryCorruptionIsDataLoss) {
     session::BodyUpdate b;
     b.body = "wing";
     b.mode_amplitudes["steer"] = 0.3;
+    b.mode_rates["steer"] = -1.5;
     u.bodies.push_back(b);
     lease->set_state(u);
   }
@@ -167,6 +168,9 @@ TEST(Durability, RecordRoundTripIsBitIdenticalAndEveryCorruptionIsDataLoss) {
   ASSERT_TRUE(back.last_step.has_value());
   EXPECT_EQ(back.state.step_index, 8);
   EXPECT_EQ(back.amplitudes.at(0).at(0), 0.3);
+  EXPECT_EQ(back.rates.at(0).at(0), -1.5);
+  ASSERT_EQ(back.state.bodies.at(0).surface_node_velocities.size(), 1u);
+  EXPECT_FALSE(back.state.bodies[0].surface_node_velocities[0].empty());
   EXPECT_FALSE(back.state.wakes.empty());
 
   // Every single-byte flip and every truncation is detected (checksum, lengths).

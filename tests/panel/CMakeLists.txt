@@ -15,6 +15,7 @@ set(VORTEXD_PANEL_TESTS
   test_scene
   test_bad_geometry
   test_solve_tool
+  test_deformation
 )
 get_filename_component(_shared "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 foreach(t IN LISTS VORTEXD_PANEL_TESTS)

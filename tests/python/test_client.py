@@ -166,6 +166,32 @@ def test_deformation_modes_and_node_positions(client):
         assert same.force.tobytes() == base.force.tobytes()
 
 
+def test_deformation_rates_by_mode_and_by_node(client):
+    surf = vortexd.wing(naca="0012", span=6.0, root_chord=1.0, airfoil_panels=16,
+                        spanwise_panels=8)
+    spec = vortexd.body("kite", [surf], modes={"steer": 0.1})
+    with client.create_session([spec], density=1.2) as s:  # the mode's displacement per node
+        s.set_wind(WIND)
+        s.step(0.01)
+        rest = s.get_loads(panel_fields=True).fields["kite"].nodes
+        s.set_body("kite", mode_amplitudes={"steer": 1.0})
+        s.step(0.01)
+        mode = s.get_loads(panel_fields=True).fields["kite"].nodes - rest  # W = B here
+    forces = {}
+    for how, rates in (("still", {}), ("mode", {"mode_rates": {"steer": 3.0}}),
+                       ("nodes", {"node_velocities": 3.0 * mode})):
+        with client.create_session([spec], density=1.2) as s:
+            s.set_wind(WIND)
+            s.step(0.01)
+            s.set_body("kite", mode_amplitudes={"steer": 1.0}, **rates)
+            forces[how] = s.step(0.01).load("kite").force
+    assert not np.allclose(forces["mode"], forces["still"], rtol=1e-6, atol=0)
+    np.testing.assert_allclose(forces["nodes"], forces["mode"], rtol=1e-9)
+    with client.create_session([spec], density=1.2) as s:
+        with pytest.raises(vortexd.InvalidArgument, match="mode_rates and node_velocities"):
+            s.set_body("kite", mode_rates={"steer": 1.0}, node_velocities=np.zeros((3, 3)))
+
+
 def test_mesh_builder_round_trips_geometry(client):
     # a closed box (non-lifting): 8 nodes, 6 quads with outward normals, as the proto asks
     n = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],

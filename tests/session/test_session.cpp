@@ -429,6 +429,31 @@ TEST(Session, ErrorsLeaveTheSessionUnchanged) {
       u.bodies[0].node_positions = small_wing().surfaces[0].nodes();
     }));
   });
+  // Deformation rates: the same rules as the shape.
+  expect_error(Code::kInvalidArgument, "unknown mode 'pitch' of body 'validation_wing'", [&] {
+    s->set_state(update_with([](StateUpdate& u) { u.bodies[0].mode_rates = {{"pitch", 1.0}}; }));
+  });
+  expect_error(Code::kInvalidArgument, "bodies[0].mode_rates['steer']", [&] {
+    s->set_state(update_with([](StateUpdate& u) { u.bodies[0].mode_rates = {{"steer", kNaN}}; }));
+  });
+  expect_error(Code::kInvalidArgument,
+               "node_velocities: expected " + std::to_string(nodes) + ", got 3", [&] {
+                 s->set_state(update_with([&](StateUpdate& u) {
+                   u.bodies[0].node_velocities.assign(3, Vector3::Zero());
+                 }));
+               });
+  expect_error(Code::kInvalidArgument, "bodies[0].node_velocities[7]", [&] {
+    s->set_state(update_with([&](StateUpdate& u) {
+      u.bodies[0].node_velocities.assign(nodes, Vector3::Zero());
+      u.bodies[0].node_velocities[7].y() = std::numeric_limits<double>::infinity();
+    }));
+  });
+  expect_error(Code::kInvalidArgument, "mode_rates and node_velocities are mutually exclusive", [&] {
+    s->set_state(update_with([&](StateUpdate& u) {
+      u.bodies[0].mode_rates = {{"steer", 1.0}};
+      u.bodies[0].node_velocities.assign(nodes, Vector3::Zero());
+    }));
+  });
   for (double dt : {0.0, -kDt, kNaN, std::numeric_limits<double>::infinity()})
     expect_error(Code::kInvalidArgument, "dt = ", [&] { s->step(dt, 1); });
   expect_error(Code::kInvalidArgument, "moment_points", [&] {
@@ -702,6 +727,52 @@ TEST(Session, DeformationMode) {
   const StepResult r4 = steered->step(kDt, 2);
   EXPECT_TRUE(r4.loads[0].force.allFinite());
   EXPECT_EQ(steered->fields()[0].nodes[0], wing.surfaces[0].nodes()[0]);
+}
+
+TEST(Session, DeformationRates) {
+  const panel::Body wing = small_wing();
+  StateUpdate flying;
+  flying.wind = fx::wind_at(25.0, 8.0 * fx::kDeg);
+  auto deform = [](std::map<std::string, double> amplitudes, std::map<std::string, double> rates,
+                   std::vector<Vector3> node_velocities = {}) {
+    StateUpdate u;
+    BodyUpdate b;
+    b.body = kWing;
+    b.mode_amplitudes = std::move(amplitudes);
+    b.mode_rates = std::move(rates);
+    b.node_velocities = std::move(node_velocities);
+    u.bodies.push_back(b);
+    return u;
+  };
+  auto by_rate = make_session(true), by_nodes = make_session(true), still = make_session(true);
+  for (auto* s : {by_rate.get(), by_nodes.get(), still.get()}) s->set_state(flying);
+  by_rate->set_state(deform({{"steer", 0.3}}, {{"steer", 2.0}}));
+  // The steer mode moves node x by 0.5 x.x() along y per unit amplitude.
+  std::vector<Vector3> v;
+  for (const auto& x : wing.surfaces[0].nodes()) v.push_back(2.0 * Vector3(0.0, 0.5 * x.x(), 0.0));
+  by_nodes->set_state(deform({{"steer", 0.3}}, {}, v));
+  still->set_state(deform({{"steer", 0.3}}, {}));
+
+  const std::string cp = by_rate->save();
+  const StepResult r = by_rate->step(kDt, 0);
+  const StepResult n = by_nodes->step(kDt, 0);
+  const StepResult q = still->step(kDt, 0);
+  EXPECT_NEAR((r.loads[0].force - n.loads[0].force).norm(), 0.0, 1e-9 * r.loads[0].force.norm());
+  EXPECT_NEAR((r.loads[0].moment - n.loads[0].moment).norm(), 0.0, 1e-9 * r.loads[0].moment.norm());
+  // 2 /s of steering moves the trailing edge sideways at 1 m/s in a 25 m/s wind, nearly
+  // tangentially to this flat wing: the side force changes by about 3% (tests/panel/
+  // test_deformation.cpp checks the deformation velocity against analytic and rigid motion).
+  EXPECT_GT((r.loads[0].force - q.loads[0].force).norm(), 1e-5 * r.loads[0].force.norm());
+  EXPECT_GT(std::abs(r.loads[0].force.y() - q.loads[0].force.y()), 0.01 * std::abs(q.loads[0].force.y()));
+
+  // The rates are part of the session state: an amplitude-only update keeps them, a checkpoint
+  // restores them.
+  by_rate->set_state(deform({{"steer", 0.3}}, {{"steer", 0.0}}));
+  by_rate->restore(cp, false);
+  expect_same_loads(by_rate->step(kDt, 0), r);
+  by_rate->restore(cp, false);
+  by_rate->set_state(deform({{"steer", 0.3}}, {}));  // rate kept: 2 /s
+  expect_same_loads(by_rate->step(kDt, 0), r);
 }
 
 namespace {

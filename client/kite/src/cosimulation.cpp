@@ -63,6 +63,7 @@ struct Cosimulation::Parts {
   // Coupling variables.
   double u = 0;          // steering amplitude the session gets for the current step: u(t + h)
   double actuator = 0;   // actuator state u(t) (advanced by the steering simulator)
+  double u_rate = 0;     // du/dt at t + h, handed to the session with u (steering_rate)
   double command = 0;    // u_cmd of the last step
   Controller::Output control;
   client::Loads loads;          // of the last aero step
@@ -81,7 +82,7 @@ struct Cosimulation::Parts {
   Eigen::Vector3d saved_force = Eigen::Vector3d::Zero();
   double saved_moment = 0;
   std::string saved_session;
-  double saved_u = 0, saved_actuator = 0, saved_command = 0;
+  double saved_u = 0, saved_actuator = 0, saved_command = 0, saved_u_rate = 0;
   Controller::Output saved_control;
   client::Loads saved_loads;
   Vector7 saved_lag = Vector7::Zero(), saved_set_prev = Vector7::Zero();
@@ -113,6 +114,7 @@ struct Cosimulation::Parts {
     k.angular_velocity = f.omega;
     k.attitude = Eigen::Quaterniond(f.R).normalized();
     k.mode_amplitudes["steering"] = u;
+    if (cs.options_.steering_rate) k.mode_rates["steering"] = u_rate;
     return k;
   }
 
@@ -138,8 +140,9 @@ struct Cosimulation::Parts {
     const Eigen::VectorXd& y = integrator.y();
     const tether::KiteFrame f = cs.system_->frame(y);
     constexpr double h = 1e-3, dv = 1e-2, dr = 1e-2;
-    const double u_now = u;
+    const double u_now = u, u_rate_now = u_rate;
     u = u_probe;
+    u_rate = 0.0;  // B at a still shape
     const std::string c = session.save();
     const Eigen::Vector4d base = probe(kinematics(y), f.y_b, h, c);
     tether::KiteSystem::AddedMass B = tether::KiteSystem::AddedMass::Zero();
@@ -153,6 +156,7 @@ struct Cosimulation::Parts {
       B.col(k) = -(probe(kinematics(y, dq), f.y_b, h, c) - base) * h / d;
     }
     u = u_now;
+    u_rate = u_rate_now;
     session.restore(c, /*discard=*/true);  // back to where we were; drop the probes' checkpoint
     B.topRows<3>() = f.R.transpose() * B.topRows<3>().eval();
     if (std::getenv("VORTEXD_KITE_DEBUG")) {
@@ -204,6 +208,7 @@ struct Cosimulation::Parts {
       p.saved_u = p.u;
       p.saved_actuator = p.actuator;
       p.saved_command = p.command;
+      p.saved_u_rate = p.u_rate;
       p.saved_control = p.control;
     }
     void restore() override {
@@ -211,6 +216,7 @@ struct Cosimulation::Parts {
       p.u = p.saved_u;
       p.actuator = p.saved_actuator;
       p.command = p.saved_command;
+      p.u_rate = p.saved_u_rate;
       p.control = p.saved_control;
     }
     void step(double t, double h) override {
@@ -233,6 +239,10 @@ struct Cosimulation::Parts {
                                      -o.actuator_max_rate, o.actuator_max_rate);
       p.actuator = std::clamp(p.actuator + h * rate, -1.0, 1.0);
       p.u = p.actuator;
+      // The actuator's rate at t + h, where the session solves (0 against a stop).
+      const double next = std::clamp((p.command - p.actuator) / o.actuator_time_constant,
+                                     -o.actuator_max_rate, o.actuator_max_rate);
+      p.u_rate = (p.actuator >= 1.0 && next > 0) || (p.actuator <= -1.0 && next < 0) ? 0.0 : next;
     }
     Eigen::VectorXd state() const override { return {}; }
     Eigen::VectorXd derivative() const override { return {}; }

@@ -278,7 +278,8 @@ class Session:
 
     def set_body(self, body: str, state: Optional[BodyState] = None, **fields: Any) -> SessionInfo:
         """SetState of one body: a :class:`BodyState` or its fields as keywords (position,
-        attitude (w, x, y, z), velocity, angular_velocity, mode_amplitudes, node_positions)."""
+        attitude (w, x, y, z), velocity, angular_velocity, mode_amplitudes, node_positions,
+        mode_rates, node_velocities)."""
         if state is None:
             state = BodyState(**fields)
         elif fields:

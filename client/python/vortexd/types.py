@@ -325,7 +325,10 @@ class BodyState:
     rotating B into W (note: scipy's ``Rotation.as_quat()`` is (x, y, z, w)); ``velocity``
     (3,) of the body origin, W, m/s; ``angular_velocity`` (3,) W, rad/s; ``mode_amplitudes``
     by mode name (missing modes keep theirs); or ``node_positions`` (n, 3) all nodes in B
-    (surfaces' nodes concatenated), not both.
+    (surfaces' nodes concatenated), not both. The deformation's rate: ``mode_rates`` (d
+    amplitude / dt by mode name, 1/s; missing modes keep theirs) or ``node_velocities`` (n, 3)
+    in B relative to the body frame, m/s, not both: the panels' deformation velocity in the
+    boundary condition and the pressure (the shape itself is not integrated by the server).
     """
     position: Optional[Sequence[float]] = None
     attitude: Optional[Sequence[float]] = None
@@ -333,6 +336,8 @@ class BodyState:
     angular_velocity: Optional[Sequence[float]] = None
     mode_amplitudes: Optional[Dict[str, float]] = None
     node_positions: Optional[np.ndarray] = None
+    mode_rates: Optional[Dict[str, float]] = None
+    node_velocities: Optional[np.ndarray] = None
 
     def to_proto(self, body: str) -> pb.BodyState:
         """The vortexd.v1.BodyState of the named body; ValueError for a badly shaped array."""
@@ -354,4 +359,9 @@ class BodyState:
                 m.mode_amplitudes[name] = float(a)
         if self.node_positions is not None:
             m.node_positions.extend(vec3_list(self.node_positions, "node_positions"))
+        if self.mode_rates:
+            for name, r in self.mode_rates.items():
+                m.mode_rates[name] = float(r)
+        if self.node_velocities is not None:
+            m.node_velocities.extend(vec3_list(self.node_velocities, "node_velocities"))
         return m

@@ -214,6 +214,20 @@ void Solver::check(const State& state) const {
             bad(name + ".surface_nodes[" + num(s) + "][" + num(v) + "] is not finite");
       }
     }
+    if (!bs.surface_node_velocities.empty()) {
+      const auto& vel = bs.surface_node_velocities;
+      if (vel.size() != bodies[b].surfaces.size())
+        bad(name + ".surface_node_velocities: expected " + num(bodies[b].surfaces.size()) +
+            " surfaces, got " + num(vel.size()));
+      for (std::size_t s = 0; s < vel.size(); ++s) {
+        if (vel[s].size() != bodies[b].surfaces[s].node_count())
+          bad(name + ".surface_node_velocities[" + num(s) + "]: expected " +
+              num(bodies[b].surfaces[s].node_count()) + " nodes, got " + num(vel[s].size()));
+        for (std::size_t v = 0; v < vel[s].size(); ++v)
+          if (!vel[s][v].allFinite())
+            bad(name + ".surface_node_velocities[" + num(s) + "][" + num(v) + "] is not finite");
+      }
+    }
   }
 }
 
@@ -512,6 +526,31 @@ detail::VelocityField induced_field(const World& world, const State& state, cons
   return detail::VelocityField(std::move(elements), ffr);
 }
 
+// The deformation velocity of every panel (W, m/s): R_b times the mean of its corner nodes'
+// surface_node_velocities. Empty when no body has any.
+std::vector<Vector3> deformation_velocity(const Context& ctx, const World& world, const State& state) {
+  std::vector<Vector3> v;
+  const auto& bodies = ctx.model.bodies();
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    const auto& velocities = state.bodies[b].surface_node_velocities;
+    if (velocities.empty()) continue;
+    if (v.empty()) v.assign(static_cast<std::size_t>(ctx.model.panel_count()), Vector3::Zero());
+    const Eigen::Matrix3d R = world.transform[b].linear();
+    for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s) {
+      const Surface& surface = bodies[b].surfaces[s];
+      const int base = ctx.model.offset(static_cast<int>(b), static_cast<int>(s));
+      for (std::size_t i = 0; i < surface.panel_count(); ++i) {
+        const auto& p = surface.panels()[i];
+        const int c = p[3] < 0 ? 3 : 4;
+        Vector3 mean = Vector3::Zero();
+        for (int k = 0; k < c; ++k) mean += velocities[s][p[k]];
+        v[base + i] = R * (mean / c);
+      }
+    }
+  }
+  return v;
+}
+
 double default_core(const Context& ctx) {
   double core = 0.0;
   for (const auto& topo : ctx.model.wakes()) core = std::max(core, core_radius(ctx, topo));
@@ -535,12 +574,14 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
   summary.wake_panels = static_cast<int>(wake.panels.size());
   const int nk = static_cast<int>(wake.kutta_list.size());
 
-  // Sources from the kinematics.
+  // Sources from the kinematics: rigid motion plus deformation velocity.
+  const std::vector<Vector3> vdef = deformation_velocity(ctx, world, state);
   Eigen::VectorXd sigma(n);
   std::vector<Vector3> vkin(n);
   for (int i = 0; i < n; ++i) {
     const BodyState& bs = state.bodies[world.body_of[i]];
     vkin[i] = state.wind - body_point_velocity(bs, world.panels[i].centroid);
+    if (!vdef.empty()) vkin[i] -= vdef[i];
     sigma[i] = -world.panels[i].normal.dot(vkin[i]);
   }
 

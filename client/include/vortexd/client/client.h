@@ -86,6 +86,13 @@ struct BodyKinematics {
   std::optional<Eigen::Vector3d> angular_velocity;  ///< W, rad/s
   std::optional<Eigen::Quaterniond> attitude;       ///< B -> W
   std::map<std::string, double> mode_amplitudes;    ///< by mode name; missing keep theirs
+  /// Or every node of the body in B (surfaces' nodes concatenated); not with mode_amplitudes.
+  std::vector<Eigen::Vector3d> node_positions;
+  /// Deformation rates, d amplitude / dt by mode name, 1/s (missing keep theirs), or every
+  /// node's velocity in B relative to the body frame, m/s; not both. The panels move with them
+  /// in the boundary condition and the pressure; the server does not integrate the shape.
+  std::map<std::string, double> mode_rates;
+  std::vector<Eigen::Vector3d> node_velocities;
 };
 
 /// Loads on one body (pressure only).

@@ -7,7 +7,7 @@
 //      evaluated on the kite state at t; the steering actuator (a rate-limited first-order lag,
 //      CosimOptions) advances from u(t) to u(t + h), and the session gets the shape u(t + h).
 //   2. Aerodynamics: SetState(pose, velocity, angular velocity omega of kite.h at t, steering
-//      amplitude u(t + h)), then Step(h): the session moves the kite rigidly over the step, sheds
+//      amplitude u(t + h) and its rate du/dt(t + h) when steering_rate is on), then Step(h): the session moves the kite rigidly over the step, sheds
 //      and convects the wake and answers the pressure force F_a and the moment about the
 //      attachment point at t + h (world frame).
 //   3. Kite and tether: CVODE integrates the ODE from t to t + h with F_a and the yaw moment
@@ -97,6 +97,10 @@ struct CosimOptions {
   /// unbounded as the master halves h; a finite actuator rate keeps it bounded.
   double actuator_time_constant = 0.05;  ///< tau, s
   double actuator_max_rate = 4.0;        ///< 1/s
+  /// Hand the session the steering rate du/dt at t + h with the amplitude (mode_rates): the
+  /// panels then move with the deformation velocity in the boundary condition and the pressure.
+  /// false: the shape changes quasi-statically (the behaviour before the rates existed).
+  bool steering_rate = true;
   double max_speed = 300.0;      ///< m/s; a faster kite stops the run (diverged)
   PathSpec path;
   ControllerGains gains;

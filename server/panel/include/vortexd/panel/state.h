@@ -7,6 +7,11 @@
 // - Frames: poses map body frame B to world frame W (x_W = position + R(attitude) x_B).
 //   Linear velocity is that of the body-frame origin, angular velocity is in W; both in SI.
 //   The wind (freestream) is uniform, in W.
+// - Deformation: the shape (surface_nodes) and its rate (surface_node_velocities) are given by
+//   the caller at each instant; a step moves bodies rigidly but does not integrate the shape.
+//   A panel moves with the rigid-body velocity at its centroid plus R times the mean of its
+//   corner nodes' deformation velocities, in the source term (normal wash) and in the pressure.
+//   A rate without a matching shape change is the transpiration (small-motion) approximation.
 // - Per-panel arrays are indexed by the model's global panel numbering (body.h) and have
 //   Model::panel_count() entries once a solve has run (empty before).
 #pragma once
@@ -37,6 +42,9 @@ struct BodyState {
   Vector3 angular_velocity = Vector3::Zero();  ///< W, rad/s
   /// Deformed node positions per surface (body frame); empty means the model's rest shape.
   std::vector<std::vector<Vector3>> surface_nodes;
+  /// Deformation velocity of every node per surface, d(surface_nodes)/dt in B, m/s (relative to
+  /// the body frame; the rigid motion comes on top); empty means zero.
+  std::vector<std::vector<Vector3>> surface_node_velocities;
 };
 
 /// The wake of one lifting surface (index matches Model::wakes()).

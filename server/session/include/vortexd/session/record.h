@@ -6,7 +6,7 @@
 //   payload length (u64), payload, CRC-32 (IEEE 802.3, as zlib) of everything before it (u32).
 //   Integers little-endian; doubles as their IEEE-754 bits, so a decoded State is bit for bit
 //   the encoded one (rollback identity holds across a restart).
-// - Kinds: kSnapshot (a SessionSnapshot: panel State, mode amplitudes, the last step's answer and
+// - Kinds: kSnapshot (a SessionSnapshot: panel State, mode amplitudes and rates, the last step's answer and
 //   dt), kInfo (Info plus the owner, for listing a session without loading it), kRecipe (opaque
 //   bytes, e.g. a serialised CreateSessionRequest, plus the owner).
 // - decode_*() never trusts the input: a wrong magic, kind or version, a length that does not
@@ -15,7 +15,8 @@
 //   allocation exceeds the record's size. Decoded values are not checked against a model
 //   (Session::recover() does that).
 // - kFormatVersion changes whenever the payload layout changes; an unknown version is kDataLoss
-//   (never a silent misread). The test Durability.RecordLayoutMatchesEngineTypes fails when a
+//   (never a silent misread). Older versions this daemon knows are read: version 1 (before the
+//   deformation rates) decodes with zero rates and no node velocities. The test Durability.RecordLayoutMatchesEngineTypes fails when a
 //   panel type gains or loses a member, as a reminder to bump it.
 #pragma once
 
@@ -27,7 +28,8 @@
 
 namespace vortexd::session::record {
 
-inline constexpr std::uint16_t kFormatVersion = 1;
+inline constexpr std::uint16_t kFormatVersion = 2;
+inline constexpr std::uint16_t kOldestFormatVersion = 1;
 
 enum class Kind : std::uint8_t { kSnapshot = 1, kInfo = 2, kRecipe = 3 };
 

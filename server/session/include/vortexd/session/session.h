@@ -103,6 +103,11 @@ struct BodyUpdate {
   std::optional<Eigen::Quaterniond> attitude;  ///< normalised by the session
   std::map<std::string, double> mode_amplitudes;
   std::vector<Vector3> node_positions;  ///< all surfaces' nodes concatenated, B; empty = keep
+  /// Deformation rates: d amplitude / dt by mode name, 1/s (missing modes keep their rate), or
+  /// every node's velocity in B, m/s (surfaces concatenated). Not both. They set the panels'
+  /// deformation velocity in the boundary condition and the pressure (panel/state.h).
+  std::map<std::string, double> mode_rates;
+  std::vector<Vector3> node_velocities;
 };
 
 struct StateUpdate {
@@ -147,10 +152,11 @@ struct BodyFields {
 using CancelCheck = std::function<bool()>;
 
 /// Everything of a session that changes in time (its "now", and each checkpoint): the panel
-/// State, mode amplitudes per body, the stored answer of the last step and its dt.
+/// State, mode amplitudes and rates per body, the stored answer of the last step and its dt.
 struct SessionSnapshot {
   panel::State state;
   std::vector<std::vector<double>> amplitudes;  ///< [body][mode]
+  std::vector<std::vector<double>> rates;       ///< [body][mode], d amplitude / dt, 1/s
   std::optional<StepResult> last_step;
   double last_dt = 0.0;
 };

@@ -1,0 +1,148 @@
+// Deformation velocity (state.h, "Deformation"): the panels of a deforming body move with their
+// nodes' velocities in the boundary condition and the pressure.
+// - A plunging wing whose plunge is a deformation (nodes displaced, body frame at rest) gives
+//   the loads of the same wing plunging rigidly; without the node velocities it does not.
+// - A breathing sphere in still air, R(t), has the uniform surface pressure of the
+//   Rayleigh-Plesset balance, p - p_inf = rho (R R'' + 3/2 R'^2) (potential phi = -R^2 R' / r).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "fixtures.h"
+#include "vortexd/panel/sphere.h"
+
+using namespace vortexd::panel;
+using namespace vortexd::panel::testing;
+
+namespace {
+
+constexpr double kRho = 1.225;
+
+std::vector<Vector3> shifted(const std::vector<Vector3>& nodes, const Vector3& d) {
+  std::vector<Vector3> out = nodes;
+  for (auto& x : out) x += d;
+  return out;
+}
+
+}  // namespace
+
+TEST(Deformation, PlungeAsDeformationEqualsRigidPlunge) {
+  // Prescribed wake: a free wake is convected with the velocity field at the start of a step,
+  // where the rigid wing is still at z(k) but the deformed one is already given at z(k + 1).
+  const auto model = model_of(validation_wing(12, 10));
+  Options options;
+  options.wake.mode = WakeMode::kPrescribed;
+  Solver solver(model, options);
+  const std::vector<Vector3>& rest = model->bodies()[0].surfaces[0].nodes();
+  const double amplitude = 0.05, omega = 2 * std::numbers::pi * 2.0, dt = 0.01;  // |z'| <= 0.63 m/s
+  auto z = [&](int k) { return amplitude * std::sin(omega * k * dt); };
+
+  State rigid = solver.initial_state();
+  rigid.wind = wind_at(10.0, 4.0 * kDeg);
+  State deformed = rigid, quasi_static = rigid;  // quasi_static: the shape without its rate
+  for (State* s : {&rigid, &deformed, &quasi_static}) solver.solve_steady(*s);
+
+  double worst = 0.0, control = 0.0;
+  for (int k = 0; k < 25; ++k) {
+    const double rate = (z(k + 1) - z(k)) / dt;
+    rigid.bodies[0].pose.position = Vector3(0, 0, z(k));
+    rigid.bodies[0].velocity = Vector3(0, 0, rate);  // the step moves it to z(k + 1)
+    for (State* s : {&deformed, &quasi_static})
+      s->bodies[0].surface_nodes = {shifted(rest, Vector3(0, 0, z(k + 1)))};
+    deformed.bodies[0].surface_node_velocities = {
+        std::vector<Vector3>(rest.size(), Vector3(0, 0, rate))};
+    solver.step(rigid, dt);
+    solver.step(deformed, dt);
+    solver.step(quasi_static, dt);
+    const Vector3 f = compute_loads(*model, rigid, kRho)[0].force;
+    const Vector3 fd = compute_loads(*model, deformed, kRho)[0].force;
+    const Vector3 fq = compute_loads(*model, quasi_static, kRho)[0].force;
+    worst = std::max(worst, (fd - f).norm() / f.norm());
+    if (std::getenv("DBG")) std::printf("k %d rel %.3e mu %.3e sigma %.3e dphi %.3e p %.3e wake %.3e\n", k, (fd - f).norm() / f.norm(),
+      (rigid.doublet - deformed.doublet).norm() / rigid.doublet.norm(), (rigid.source - deformed.source).norm() / rigid.source.norm(),
+      (rigid.dphi_dt - deformed.dphi_dt).norm() / rigid.dphi_dt.norm(), (rigid.pressure - deformed.pressure).norm() / rigid.pressure.norm(),
+      (Eigen::Map<Eigen::VectorXd>(rigid.wakes[0].strength.data(), rigid.wakes[0].strength.size()) - Eigen::Map<Eigen::VectorXd>(deformed.wakes[0].strength.data(), deformed.wakes[0].strength.size())).norm());
+    control = std::max(control, (fq - f).norm() / f.norm());
+  }
+  char text[96];
+  std::snprintf(text, sizeof text, "%.3e (quasi-static: %.3f)", worst, control);
+  RecordProperty("relative_force_difference", text);
+  EXPECT_LT(worst, 1e-6) << "deformation and rigid plunge differ";
+  // The plunge velocity changes the incidence by up to 3.6 deg: leaving it out must show.
+  EXPECT_GT(control, 0.2) << "the plunge velocity barely matters: the test would not see it";
+}
+
+// The mean and largest relative pressure errors of a breathing cube-sphere of n x n panels per
+// face, over t in [0.04, 0.4] s (dt 2 ms; the first steps' dmu/dt starts from the steady mu = 0).
+struct BreathingErrors {
+  double mean = 0, pointwise = 0;
+};
+BreathingErrors breathing_sphere(int n, double rate0, double acceleration) {
+  const double r0 = 1.0;
+  Body body{"sphere", {make_sphere(r0, n)}, {}};
+  body.reference.area = std::numbers::pi * r0 * r0;
+  body.reference.chord = body.reference.span = 2 * r0;
+  const auto model = model_of(std::move(body));
+  Solver solver(model, Options{});
+  const std::vector<Vector3>& rest = model->bodies()[0].surfaces[0].nodes();
+  auto radius = [&](double t) { return r0 + rate0 * t + 0.5 * acceleration * t * t; };
+  auto rate = [&](double t) { return rate0 + acceleration * t; };
+  State s = solver.initial_state();  // still air
+  solver.solve_steady(s);
+  const double dt = 2e-3;
+  BreathingErrors e;
+  for (int k = 1; k <= 200; ++k) {
+    const double t = k * dt;
+    std::vector<Vector3> nodes(rest.size()), velocities(rest.size());
+    for (std::size_t v = 0; v < rest.size(); ++v) {
+      nodes[v] = rest[v] * (radius(t) / r0);
+      velocities[v] = rest[v] * (rate(t) / r0);
+    }
+    s.bodies[0].surface_nodes = {nodes};
+    s.bodies[0].surface_node_velocities = {velocities};
+    solver.step(s, dt);
+    if (k < 20) continue;
+    const double expected = kRho * (radius(t) * acceleration + 1.5 * rate(t) * rate(t));
+    e.mean = std::max(e.mean, std::abs(s.pressure.mean() - expected) / expected);
+    e.pointwise = std::max(e.pointwise, (s.pressure.array() - expected).abs().maxCoeff() / expected);
+  }
+  return e;
+}
+
+TEST(Deformation, BreathingSphereMatchesRayleighPressure) {
+  struct Case {
+    const char* name;
+    double rate0, acceleration;  // R(t) = 1 m + rate0 t + acceleration t^2 / 2
+  };
+  for (const Case& c : {Case{"constant rate", 0.5, 0.0}, Case{"accelerating", 0.0, 2.0}}) {
+    SCOPED_TRACE(c.name);
+    const BreathingErrors coarse = breathing_sphere(6, c.rate0, c.acceleration);
+    const BreathingErrors fine = breathing_sphere(12, c.rate0, c.acceleration);
+    char text[128];
+    std::snprintf(text, sizeof text, "n = 6: mean %.3e, pointwise %.3e; n = 12: mean %.3e, pointwise %.3e",
+                  coarse.mean, coarse.pointwise, fine.mean, fine.pointwise);
+    RecordProperty(c.acceleration > 0 ? "accelerating" : "constant_rate", text);
+    std::printf("%s: %s\n", c.name, text);
+    EXPECT_LT(fine.mean, 0.01);
+    EXPECT_LT(fine.pointwise, 0.03);
+    EXPECT_LT(fine.mean, 0.35 * coarse.mean) << "no convergence under refinement";
+  }
+}
+
+TEST(Deformation, NodeVelocitiesOfTheWrongShapeAreRefused) {
+  const auto model = model_of(validation_wing(8, 4));
+  Solver solver(model, Options{});
+  State s = solver.initial_state();
+  s.wind = wind_at(10.0, 2.0 * kDeg);
+  const std::size_t n = model->bodies()[0].surfaces[0].node_count();
+  s.bodies[0].surface_node_velocities = {std::vector<Vector3>(n - 1, Vector3::Zero())};
+  EXPECT_THROW(solver.solve_steady(s), std::invalid_argument);
+  s.bodies[0].surface_node_velocities = {std::vector<Vector3>(n, Vector3::Zero())};
+  s.bodies[0].surface_node_velocities[0][3].x() = std::nan("");
+  EXPECT_THROW(solver.solve_steady(s), std::invalid_argument);
+  s.bodies[0].surface_node_velocities = {std::vector<Vector3>(n, Vector3::Zero()), {}};
+  EXPECT_THROW(solver.solve_steady(s), std::invalid_argument);
+  s.bodies[0].surface_node_velocities = {std::vector<Vector3>(n, Vector3::Zero())};
+  EXPECT_NO_THROW(solver.solve_steady(s));
+}
