@@ -1,7 +1,7 @@
 # client/: clients of the vortexd daemon: the C++ client library vortexd_client (vortexd::client)
 # and the README's example over the generated stubs.
 if(TARGET vortexd_proto)
-  add_library(vortexd_client src/client.cpp src/local_daemon.cpp)
+  add_library(vortexd_client src/client.cpp src/health.cpp src/local_daemon.cpp)
   add_library(vortexd::client ALIAS vortexd_client)
   target_include_directories(vortexd_client PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

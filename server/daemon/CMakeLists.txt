@@ -12,5 +12,5 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
   target_link_libraries(vortexd PRIVATE vortexd_service gRPC::grpc++_reflection CLI11::CLI11 spdlog::spdlog)
   # The grpc.health.v1 probe of the container image (source in server/tools/).
   add_executable(vortexd-health ${CMAKE_CURRENT_SOURCE_DIR}/../tools/vortexd_health.cpp)
-  target_link_libraries(vortexd-health PRIVATE vortexd::proto gRPC::grpc++ CLI11::CLI11)
+  target_link_libraries(vortexd-health PRIVATE vortexd::client CLI11::CLI11)
 endif()

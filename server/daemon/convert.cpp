@@ -486,22 +486,27 @@ session::StateUpdate to_update(const v1::SetStateRequest& request) {
     }
     if (b.has_velocity()) bu.velocity = vec(b.velocity(), p + ".velocity");
     if (b.has_angular_velocity()) bu.angular_velocity = vec(b.angular_velocity(), p + ".angular_velocity");
-    for (const auto& [name, value] : b.mode_amplitudes()) {
-      if (name.empty()) invalid(p + ".mode_amplitudes: a key is empty");
-      bu.mode_amplitudes[name] = finite(value, key(p + ".mode_amplitudes", name));
-    }
-    bu.node_positions.reserve(static_cast<std::size_t>(b.node_positions_size()));
-    for (int k = 0; k < b.node_positions_size(); ++k)
-      bu.node_positions.push_back(vec(b.node_positions(k), item(p + ".node_positions", k)));
+    // The shape and its rate: by mode name or node by node, not both.
+    auto by_mode = [&](const google::protobuf::Map<std::string, double>& values, const std::string& field) {
+      std::map<std::string, double> out;
+      for (const auto& [name, value] : values) {
+        if (name.empty()) invalid(field + ": a key is empty");
+        out[name] = finite(value, key(field, name));
+      }
+      return out;
+    };
+    auto by_node = [&](const google::protobuf::RepeatedPtrField<v1::Vec3>& values, const std::string& field) {
+      std::vector<Vector3> out;
+      out.reserve(static_cast<std::size_t>(values.size()));
+      for (int k = 0; k < values.size(); ++k) out.push_back(vec(values[k], item(field, k)));
+      return out;
+    };
+    bu.mode_amplitudes = by_mode(b.mode_amplitudes(), p + ".mode_amplitudes");
+    bu.node_positions = by_node(b.node_positions(), p + ".node_positions");
     if (!bu.mode_amplitudes.empty() && !bu.node_positions.empty())
       invalid(p + ": mode_amplitudes and node_positions are exclusive: give one of them");
-    for (const auto& [name, value] : b.mode_rates()) {
-      if (name.empty()) invalid(p + ".mode_rates: a key is empty");
-      bu.mode_rates[name] = finite(value, key(p + ".mode_rates", name));
-    }
-    bu.node_velocities.reserve(static_cast<std::size_t>(b.node_velocities_size()));
-    for (int k = 0; k < b.node_velocities_size(); ++k)
-      bu.node_velocities.push_back(vec(b.node_velocities(k), item(p + ".node_velocities", k)));
+    bu.mode_rates = by_mode(b.mode_rates(), p + ".mode_rates");
+    bu.node_velocities = by_node(b.node_velocities(), p + ".node_velocities");
     if (!bu.mode_rates.empty() && !bu.node_velocities.empty())
       invalid(p + ": mode_rates and node_velocities are exclusive: give one of them");
     u.bodies.push_back(std::move(bu));

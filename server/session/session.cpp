@@ -77,31 +77,54 @@ void check_deformed(const panel::Body& body, const std::vector<std::vector<Vecto
   }
 }
 
-// Rest shape plus the sum of amplitude_k * displacement_k; empty when every amplitude is zero
-// (so that the solver uses the rest shape and its cache, bit for bit).
-std::vector<std::vector<Vector3>> deformed_nodes(const panel::Body& body,
-                                                 const std::vector<Mode>& modes,
-                                                 const std::vector<double>& amplitudes) {
-  const bool any =
-      std::any_of(amplitudes.begin(), amplitudes.end(), [](double a) { return a != 0.0; });
+// sum_k weight_k * displacement_k per node, on top of the rest shape (at_rest) or of zero; empty
+// when every weight is zero (so that a body at its rest shape uses its cache, bit for bit, and
+// a still shape has no deformation velocity).
+std::vector<std::vector<Vector3>> mode_sum(const panel::Body& body, const std::vector<Mode>& modes,
+                                           const std::vector<double>& weights, bool at_rest) {
+  const bool any = std::any_of(weights.begin(), weights.end(), [](double w) { return w != 0.0; });
   std::vector<std::vector<Vector3>> out;
   if (!any) return out;
   out.resize(body.surfaces.size());
   for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
-    out[s] = body.surfaces[s].nodes();
+    if (at_rest) out[s] = body.surfaces[s].nodes();
+    else out[s].assign(body.surfaces[s].node_count(), Vector3::Zero());
     for (std::size_t k = 0; k < modes.size(); ++k) {
-      const double a = amplitudes[k];
-      if (a == 0.0) continue;
+      const double w = weights[k];
+      if (w == 0.0) continue;
       const auto& d = modes[k].displacement[s];
-      for (std::size_t v = 0; v < out[s].size(); ++v) out[s][v] += a * d[v];
+      for (std::size_t v = 0; v < out[s].size(); ++v) out[s][v] += w * d[v];
     }
   }
   return out;
 }
 
-// All nodes of a body (surfaces concatenated, total_nodes(body) of them), split by surface.
-std::vector<std::vector<Vector3>> split_by_surface(const panel::Body& body,
-                                                   const std::vector<Vector3>& all) {
+// Values by mode name (amplitudes or rates) into `into` (one per mode); unknown names and
+// non-finite values are kInvalidArgument naming `field`.
+void set_by_mode(const std::map<std::string, double>& values, const std::vector<Mode>& modes,
+                 const panel::Body& body, const std::string& field, std::vector<double>& into) {
+  for (const auto& [name, value] : values) {
+    const std::string& wanted = name;  // (clang 14 cannot capture a structured binding)
+    const auto it = std::find_if(modes.begin(), modes.end(),
+                                 [&](const Mode& mode) { return mode.name == wanted; });
+    if (it == modes.end()) invalid("unknown mode '" + name + "' of body '" + body.name + "'");
+    if (!std::isfinite(value))
+      invalid(field + "['" + name + "'] = " + num(value) + ": must be finite");
+    into[static_cast<std::size_t>(it - modes.begin())] = value;
+  }
+}
+
+// All nodes' vectors of a body (positions or velocities, surfaces concatenated), checked for
+// count and finiteness (kInvalidArgument naming `field`) and split by surface.
+std::vector<std::vector<Vector3>> per_surface(const std::vector<Vector3>& all,
+                                              const panel::Body& body, const std::string& field) {
+  const std::size_t expected = total_nodes(body);
+  if (all.size() != expected)
+    invalid(field + ": expected " + std::to_string(expected) + ", got " + std::to_string(all.size()) +
+            " (all nodes of body '" + body.name + "', surfaces concatenated)");
+  for (std::size_t v = 0; v < all.size(); ++v)
+    if (!all[v].allFinite())
+      invalid(field + "[" + std::to_string(v) + "] = " + vec(all[v]) + ": must be finite");
   std::vector<std::vector<Vector3>> out(body.surfaces.size());
   std::size_t offset = 0;
   for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
@@ -109,25 +132,6 @@ std::vector<std::vector<Vector3>> split_by_surface(const panel::Body& body,
     out[s].assign(all.begin() + static_cast<std::ptrdiff_t>(offset),
                   all.begin() + static_cast<std::ptrdiff_t>(offset + n));
     offset += n;
-  }
-  return out;
-}
-
-// The sum of rate_k * displacement_k per node (B, m/s); empty when every rate is zero.
-std::vector<std::vector<Vector3>> deformation_velocities(const panel::Body& body,
-                                                         const std::vector<Mode>& modes,
-                                                         const std::vector<double>& rates) {
-  const bool any = std::any_of(rates.begin(), rates.end(), [](double r) { return r != 0.0; });
-  std::vector<std::vector<Vector3>> out;
-  if (!any) return out;
-  out.resize(body.surfaces.size());
-  for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
-    out[s].assign(body.surfaces[s].node_count(), Vector3::Zero());
-    for (std::size_t k = 0; k < modes.size(); ++k) {
-      if (rates[k] == 0.0) continue;
-      const auto& d = modes[k].displacement[s];
-      for (std::size_t v = 0; v < out[s].size(); ++v) out[s][v] += rates[k] * d[v];
-    }
   }
   return out;
 }
@@ -403,17 +407,8 @@ void Session::set_state(const StateUpdate& update) {
               body.name + "')");
 
     if (!u.mode_amplitudes.empty()) {
-      std::vector<double>& amplitudes = next.amplitudes[b];
-      for (const auto& [name, a] : u.mode_amplitudes) {
-        const std::string& wanted = name;  // (clang 14 cannot capture a structured binding)
-        const auto it = std::find_if(modes.begin(), modes.end(),
-                                     [&](const Mode& mode) { return mode.name == wanted; });
-        if (it == modes.end()) invalid("unknown mode '" + name + "' of body '" + body.name + "'");
-        if (!std::isfinite(a))
-          invalid(field + ".mode_amplitudes['" + name + "'] = " + num(a) + ": must be finite");
-        amplitudes[static_cast<std::size_t>(it - modes.begin())] = a;
-      }
-      bs.surface_nodes = deformed_nodes(body, modes, amplitudes);
+      set_by_mode(u.mode_amplitudes, modes, body, field + ".mode_amplitudes", next.amplitudes[b]);
+      bs.surface_nodes = mode_sum(body, modes, next.amplitudes[b], /*at_rest=*/true);
       if (!bs.surface_nodes.empty())
         check_deformed(body, bs.surface_nodes, field + ".mode_amplitudes");
     }
@@ -422,42 +417,14 @@ void Session::set_state(const StateUpdate& update) {
       invalid(field + ": mode_rates and node_velocities are mutually exclusive (body '" +
               body.name + "')");
     if (!u.mode_rates.empty()) {
-      std::vector<double>& rates = next.rates[b];
-      for (const auto& [name, r] : u.mode_rates) {
-        const std::string& wanted = name;
-        const auto it = std::find_if(modes.begin(), modes.end(),
-                                     [&](const Mode& mode) { return mode.name == wanted; });
-        if (it == modes.end()) invalid("unknown mode '" + name + "' of body '" + body.name + "'");
-        if (!std::isfinite(r))
-          invalid(field + ".mode_rates['" + name + "'] = " + num(r) + ": must be finite");
-        rates[static_cast<std::size_t>(it - modes.begin())] = r;
-      }
-      bs.surface_node_velocities = deformation_velocities(body, modes, rates);
+      set_by_mode(u.mode_rates, modes, body, field + ".mode_rates", next.rates[b]);
+      bs.surface_node_velocities = mode_sum(body, modes, next.rates[b], /*at_rest=*/false);
     }
-    if (!u.node_velocities.empty()) {
-      const std::size_t expected = total_nodes(body);
-      if (u.node_velocities.size() != expected)
-        invalid(field + ".node_velocities: expected " + std::to_string(expected) + ", got " +
-                std::to_string(u.node_velocities.size()) + " (all nodes of body '" + body.name +
-                "', surfaces concatenated)");
-      for (std::size_t v = 0; v < u.node_velocities.size(); ++v)
-        if (!u.node_velocities[v].allFinite())
-          invalid(field + ".node_velocities[" + std::to_string(v) +
-                  "] = " + vec(u.node_velocities[v]) + ": must be finite");
-      bs.surface_node_velocities = split_by_surface(body, u.node_velocities);
-    }
+    if (!u.node_velocities.empty())
+      bs.surface_node_velocities = per_surface(u.node_velocities, body, field + ".node_velocities");
 
     if (!u.node_positions.empty()) {
-      const std::size_t expected = total_nodes(body);
-      if (u.node_positions.size() != expected)
-        invalid(field + ".node_positions: expected " + std::to_string(expected) + ", got " +
-                std::to_string(u.node_positions.size()) + " (all nodes of body '" + body.name +
-                "', surfaces concatenated)");
-      for (std::size_t v = 0; v < u.node_positions.size(); ++v)
-        if (!u.node_positions[v].allFinite())
-          invalid(field + ".node_positions[" + std::to_string(v) +
-                  "] = " + vec(u.node_positions[v]) + ": must be finite");
-      std::vector<std::vector<Vector3>> nodes = split_by_surface(body, u.node_positions);
+      std::vector<std::vector<Vector3>> nodes = per_surface(u.node_positions, body, field + ".node_positions");
       check_deformed(body, nodes, field + ".node_positions");
       bs.surface_nodes = std::move(nodes);
     }

@@ -45,6 +45,7 @@
 #include <vector>
 
 #include "daemon_fixture.h"
+#include "kite_wing_request.h"
 #include "vortexd/panel/airfoil.h"
 #include "vortexd/panel/body.h"
 #include "vortexd/panel/loads.h"
@@ -82,18 +83,17 @@ Vector3 wind_of(const Case& c) {
   return c.speed * Vector3(std::cos(a), 0.0, std::sin(a));
 }
 
-std::string clark_y_text() {
-  const std::string path = VORTEXD_SOURCE_DIR "/server/panel/data/clark-y.dat";
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (s.str().empty()) throw std::runtime_error("cannot read " + path);
-  return s.str();
-}
+std::string clark_y_text() { return vortexd::testing::clark_y_text(VORTEXD_SOURCE_DIR); }
 
 // ---- the request and the engine Body, built as the daemon converts it (convert.cpp) ----------
 
 v1::CreateSessionRequest request_of(const Case& c) {
+  if (c.name == "kite") {
+    v1::CreateSessionRequest r =
+        vortexd::testing::kite_wing_request(VORTEXD_SOURCE_DIR, kMaxRows, "bench_service kite");
+    r.set_density(c.density);
+    return r;
+  }
   v1::CreateSessionRequest r;
   r.set_density(c.density);
   r.set_label("bench_service " + c.name);
@@ -101,24 +101,13 @@ v1::CreateSessionRequest request_of(const Case& c) {
   auto* body = r.add_bodies();
   body->set_name(c.name);
   auto* w = body->add_surfaces()->mutable_wing();
-  if (c.name == "kite") {
-    w->mutable_airfoil()->set_dat_text(clark_y_text());
-    w->set_airfoil_panels(18);
-    w->set_span(11.25);
-    w->set_spanwise_panels(18);
-    w->set_root_chord(3.0);
-    w->set_tip_chord(0.75);
-    w->set_alignment(v1::WingSpec::ALIGN_TRAILING_EDGE);
-    w->set_arc_radius(5.0237);
-  } else {
-    w->mutable_airfoil()->set_naca("0012");
-    w->set_airfoil_panels(32);
-    w->set_span(6.0);
-    w->set_spanwise_panels(40);
-    w->set_spacing(v1::WingSpec::SPACING_UNIFORM);
-    w->set_root_chord(1.0);
-    w->set_tip_chord(1.0);
-  }
+  w->mutable_airfoil()->set_naca("0012");
+  w->set_airfoil_panels(32);
+  w->set_span(6.0);
+  w->set_spanwise_panels(40);
+  w->set_spacing(v1::WingSpec::SPACING_UNIFORM);
+  w->set_root_chord(1.0);
+  w->set_tip_chord(1.0);
   return r;
 }
 

@@ -12,9 +12,14 @@ if(TARGET vortexd)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crash_test.py --vortexd $<TARGET_FILE:vortexd> --kills 25)
   add_test(NAME Durability.CorruptSessionIsDataLoss
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/corruption_test.py --vortexd $<TARGET_FILE:vortexd>)
-  # A store of record format version 1 (data/v1) is recovered and continues bit for bit.
+  # A store of record format version 1 (data/v1) is recovered and continues: bit for bit in a
+  # GCC release build (the build that wrote the fixture), to 1e-9 in others.
+  set(_exact "")
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_BUILD_TYPE STREQUAL "Release")
+    set(_exact "--exact")
+  endif()
   add_test(NAME Durability.FormatVersion1StoreContinues
-           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/format_v1_test.py --vortexd $<TARGET_FILE:vortexd>)
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/format_v1_test.py --vortexd $<TARGET_FILE:vortexd> ${_exact})
   set_tests_properties(Durability.CrashKill Durability.CorruptSessionIsDataLoss
                        Durability.FormatVersion1StoreContinues PROPERTIES TIMEOUT 180)
 endif()
@@ -22,5 +27,6 @@ if(TARGET vortexd_service)
   # Not a test: prints the cost of persistence per Step (see the file's header).
   add_executable(bench_persistence bench_persistence.cpp)
   target_link_libraries(bench_persistence PRIVATE vortexd_service vortexd::session)
+  target_include_directories(bench_persistence PRIVATE ${PROJECT_SOURCE_DIR}/tests/service)
   target_compile_definitions(bench_persistence PRIVATE VORTEXD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

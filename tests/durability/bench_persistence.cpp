@@ -16,13 +16,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "convert.h"
 #include "service.h"
 #include "vortexd/session/record.h"
 #include "vortexd/session/store.h"
+#include "kite_wing_request.h"
 
 namespace v1 = vortexd::v1;
 namespace session = vortexd::session;
@@ -31,24 +30,7 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 v1::CreateSessionRequest kite() {
-  std::ifstream in(VORTEXD_SOURCE_DIR "/server/panel/data/clark-y.dat");
-  std::ostringstream text;
-  text << in.rdbuf();
-  v1::CreateSessionRequest r;
-  r.set_density(1.225);
-  r.mutable_wake()->set_max_rows(50);
-  auto* body = r.add_bodies();
-  body->set_name("kite");
-  auto* w = body->add_surfaces()->mutable_wing();
-  w->mutable_airfoil()->set_dat_text(text.str());
-  w->set_airfoil_panels(18);
-  w->set_span(11.25);
-  w->set_spanwise_panels(18);
-  w->set_root_chord(3.0);
-  w->set_tip_chord(0.75);
-  w->set_alignment(v1::WingSpec::ALIGN_TRAILING_EDGE);
-  w->set_arc_radius(5.0237);
-  return r;
+  return vortexd::testing::kite_wing_request(VORTEXD_SOURCE_DIR, 50, "");
 }
 
 double median(std::vector<double> v) {

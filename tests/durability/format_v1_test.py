@@ -1,12 +1,14 @@
 #!/usr/bin/python3
 """Old store format: a data directory written by a daemon of record format version 1 (commit
 913e15e, before the deformation rates; tests/durability/make_v1_fixture.py made it) is recovered
-by this daemon, and its session continues bit for bit as the old daemon continued it.
+by this daemon, and its session continues as the old daemon continued it: bit for bit with
+--exact (CTest passes it to a GCC release build, the build that made the fixture), else to a
+relative 1e-9 (another compiler or optimisation level rounds differently).
 
 The fixture (data/v1/sessions.db): one steered wing, 4 steps with mode amplitudes, a checkpoint
 cp-1, at step index 4. The old daemon's next step (dt 0.05) gave the force below.
 
-Usage: format_v1_test.py --vortexd BIN
+Usage: format_v1_test.py --vortexd BIN [--exact]
 """
 import argparse
 import os
@@ -33,6 +35,7 @@ def force_hex(response):
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--vortexd", required=True)
+    ap.add_argument("--exact", action="store_true")
     args = ap.parse_args()
     work = tempfile.mkdtemp(prefix="vortexd-format-v1-")
     try:
@@ -48,22 +51,28 @@ def main():
         check(ids == [SESSION], f"the fixture's session is listed: {ids}")
         r = stub.Step(pb.StepRequest(session_id=SESSION, dt=0.05, step_index=4), timeout=60)
         check(r.step_index == 5, f"step index 5 after the step, got {r.step_index}")
-        check(force_hex(r) == EXPECTED_FORCE,
-              f"the recovered session continues as the old daemon did: {force_hex(r)} != {EXPECTED_FORCE}")
+        got, want = force_hex(r), EXPECTED_FORCE
+        if args.exact:
+            check(got == want, f"the recovered session continues as the old daemon did: {got} != {want}")
+        else:
+            g, w = [float.fromhex(x) for x in got], [float.fromhex(x) for x in want]
+            scale = max(abs(x) for x in w)
+            check(all(abs(a - b) <= 1e-9 * scale for a, b in zip(g, w)),
+                  f"the recovered session continues as the old daemon did: {g} vs {w}")
         # The old checkpoint restores, and the same step again gives the same answer.
         stub.RestoreState(pb.RestoreStateRequest(session_id=SESSION, checkpoint_id="cp-1"), timeout=30)
         r2 = stub.Step(pb.StepRequest(session_id=SESSION, dt=0.05, step_index=4), timeout=60)
-        check(force_hex(r2) == EXPECTED_FORCE, f"after RestoreState(cp-1): {force_hex(r2)}")
+        check(force_hex(r2) == got, f"after RestoreState(cp-1): {force_hex(r2)} != {got}")
         # New fields on the old session: a steering rate changes the loads.
         stub.RestoreState(pb.RestoreStateRequest(session_id=SESSION, checkpoint_id="cp-1"), timeout=30)
         s = pb.SetStateRequest(session_id=SESSION)
         s.bodies.add(body="wing").mode_rates["steering"] = 2.0
         stub.SetState(s, timeout=30)
         r3 = stub.Step(pb.StepRequest(session_id=SESSION, dt=0.05, step_index=4), timeout=60)
-        check(force_hex(r3) != EXPECTED_FORCE, "a mode rate changes the loads")
+        check(force_hex(r3) != got, "a mode rate changes the loads")
         channel.close()
         sup.stop()
-        print("format_v1_test: version-1 store recovered, continued bit for bit; OK")
+        print("format_v1_test: version-1 store recovered and continued " + ("bit for bit" if args.exact else "to 1e-9") + "; OK")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

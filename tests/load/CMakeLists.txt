@@ -3,6 +3,7 @@
 if(TARGET vortexd AND TARGET vortexd_client)
   add_executable(load_test load_test.cpp)
   target_link_libraries(load_test PRIVATE vortexd::client)
+  target_include_directories(load_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/service)
   target_compile_definitions(load_test PRIVATE VORTEXD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(load_test vortexd)
   add_test(NAME Load.Kite32Clients COMMAND load_test --clients 32 --seconds 10 --vortexd $<TARGET_FILE:vortexd>)

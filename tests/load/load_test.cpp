@@ -16,16 +16,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <memory>
 #include <mutex>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "vortexd/client/client.h"
 #include "vortexd/client/local_daemon.h"
+#include "kite_wing_request.h"
 
 namespace v1 = vortexd::v1;
 using Clock = std::chrono::steady_clock;
@@ -33,25 +32,7 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 v1::CreateSessionRequest kite(int k) {
-  std::ifstream in(VORTEXD_SOURCE_DIR "/server/panel/data/clark-y.dat");
-  std::ostringstream text;
-  text << in.rdbuf();
-  v1::CreateSessionRequest r;
-  r.set_label("load " + std::to_string(k));
-  r.set_density(1.225);
-  r.mutable_wake()->set_max_rows(20);
-  auto* body = r.add_bodies();
-  body->set_name("kite");
-  auto* w = body->add_surfaces()->mutable_wing();
-  w->mutable_airfoil()->set_dat_text(text.str());
-  w->set_airfoil_panels(18);
-  w->set_span(11.25);
-  w->set_spanwise_panels(18);
-  w->set_root_chord(3.0);
-  w->set_tip_chord(0.75);
-  w->set_alignment(v1::WingSpec::ALIGN_TRAILING_EDGE);
-  w->set_arc_radius(5.0237);
-  return r;
+  return vortexd::testing::kite_wing_request(VORTEXD_SOURCE_DIR, 20, "load " + std::to_string(k));
 }
 
 double percentile(std::vector<double>& v, double p) {

@@ -39,12 +39,4 @@ class Daemon : public vortexd::client::LocalDaemon {
   std::unique_ptr<vortexd::v1::Aerodynamics::Stub> stub() const;
 };
 
-/// grpc.health.v1.Health/Check through a generic stub (Debian's grpc++ ships no generated health
-/// stubs): the request is hand-serialised (empty service name = zero bytes, otherwise field 1,
-/// length-delimited) and the response parsed as field 1 varint. *serving_status receives
-/// HealthCheckResponse.status (0 UNKNOWN, 1 SERVING, 2 NOT_SERVING, 3 SERVICE_UNKNOWN).
-grpc::Status health_check(const std::shared_ptr<grpc::Channel>& channel, const std::string& service,
-                          int* serving_status,
-                          std::chrono::milliseconds timeout = std::chrono::seconds(10));
-
 }  // namespace vortexd::testing

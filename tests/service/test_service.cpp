@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "daemon_fixture.h"
+#include "vortexd/client/health.h"
 #include "vortexd/panel/airfoil.h"
 #include "vortexd/panel/body.h"
 #include "vortexd/panel/loads.h"
@@ -871,7 +872,7 @@ TEST(Service, DeadlineLeavesConsistentState) {
 TEST(Service, HealthCheckIsServing) {
   Daemon daemon;
   int serving = -1;
-  const grpc::Status s = vortexd::testing::health_check(daemon.channel(), "", &serving);
+  const grpc::Status s = vortexd::client::check_health(daemon.channel(), "", &serving);
   ASSERT_TRUE(s.ok()) << text(s);
   EXPECT_EQ(serving, 1) << "grpc.health.v1 SERVING";
 }
