@@ -112,9 +112,8 @@ int main(int argc, char** argv) {
   app.add_option("--controller-start", o.controller_start, "controller engaged after this time, s")->capture_default_str();
   app.add_option("--actuator-tau", o.actuator_time_constant, "steering actuator time constant, s")->capture_default_str();
   app.add_option("--actuator-rate", o.actuator_max_rate, "steering actuator rate limit, 1/s")->capture_default_str();
-  bool no_steering_rate = false;
-  app.add_flag("--no-steering-rate", no_steering_rate,
-               "do not hand the session the steering rate (quasi-static shape changes)");
+  app.add_flag("--steering-rate", o.steering_rate,
+               "hand the session the steering rate too (deformation velocity; see cosimulation.h)");
   app.add_option("--heading-gain", o.gains.heading_gain, "K_chi, 1/s")->capture_default_str();
   app.add_option("--max-yaw-rate", o.gains.max_yaw_rate, "r_max, rad/s")->capture_default_str();
   app.add_option("--yaw-rate-per-u", o.gains.yaw_rate_per_u, "G, rad/s per unit u")->capture_default_str();
@@ -159,7 +158,6 @@ int main(int argc, char** argv) {
       o.master.fixed_step = *fixed_step;
     }
     o.free_wake = free_wake;
-    o.steering_rate = !no_steering_rate;
     o.solver_threads = solver_threads;
     o.master.validate();
   } catch (const CLI::ParseError& e) {

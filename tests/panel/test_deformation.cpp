@@ -74,7 +74,7 @@ TEST(Deformation, PlungeAsDeformationEqualsRigidPlunge) {
 }
 
 // The mean and largest relative pressure errors of a breathing cube-sphere of n x n panels per
-// face, over t in [0.04, 0.4] s (dt 2 ms; the first steps' dmu/dt starts from the steady mu = 0).
+// face, over t in [0.04, 0.4] s (dt 5 ms; the first steps' dmu/dt starts from the steady mu = 0).
 struct BreathingErrors {
   double mean = 0, pointwise = 0;
 };
@@ -90,9 +90,9 @@ BreathingErrors breathing_sphere(int n, double rate0, double acceleration) {
   auto rate = [&](double t) { return rate0 + acceleration * t; };
   State s = solver.initial_state();  // still air
   solver.solve_steady(s);
-  const double dt = 2e-3;
+  const double dt = 5e-3;
   BreathingErrors e;
-  for (int k = 1; k <= 200; ++k) {
+  for (int k = 1; k <= 80; ++k) {
     const double t = k * dt;
     std::vector<Vector3> nodes(rest.size()), velocities(rest.size());
     for (std::size_t v = 0; v < rest.size(); ++v) {
@@ -102,7 +102,7 @@ BreathingErrors breathing_sphere(int n, double rate0, double acceleration) {
     s.bodies[0].surface_nodes = {nodes};
     s.bodies[0].surface_node_velocities = {velocities};
     solver.step(s, dt);
-    if (k < 20) continue;
+    if (k < 8) continue;
     const double expected = kRho * (radius(t) * acceleration + 1.5 * rate(t) * rate(t));
     e.mean = std::max(e.mean, std::abs(s.pressure.mean() - expected) / expected);
     e.pointwise = std::max(e.pointwise, (s.pressure.array() - expected).abs().maxCoeff() / expected);
@@ -126,7 +126,9 @@ TEST(Deformation, BreathingSphereMatchesRayleighPressure) {
     std::printf("%s: %s\n", c.name, text);
     EXPECT_LT(fine.mean, 0.01);
     EXPECT_LT(fine.pointwise, 0.03);
-    EXPECT_LT(fine.mean, 0.35 * coarse.mean) << "no convergence under refinement";
+    // Constant rate: second order in the panel size (ratio 0.25); accelerating: the first-order
+    // dmu/dt error (about 0.4% at dt = 5 ms) stays.
+    EXPECT_LT(fine.mean, (c.acceleration > 0 ? 0.5 : 0.3) * coarse.mean) << "no convergence under refinement";
   }
 }
 

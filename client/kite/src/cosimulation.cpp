@@ -237,12 +237,12 @@ struct Cosimulation::Parts {
       // whatever the previous step's length was.
       const double rate = std::clamp((p.command - p.actuator) / o.actuator_time_constant,
                                      -o.actuator_max_rate, o.actuator_max_rate);
+      const double before = p.actuator;
       p.actuator = std::clamp(p.actuator + h * rate, -1.0, 1.0);
       p.u = p.actuator;
-      // The actuator's rate at t + h, where the session solves (0 against a stop).
-      const double next = std::clamp((p.command - p.actuator) / o.actuator_time_constant,
-                                     -o.actuator_max_rate, o.actuator_max_rate);
-      p.u_rate = (p.actuator >= 1.0 && next > 0) || (p.actuator <= -1.0 && next < 0) ? 0.0 : next;
+      // The shape's mean rate over the step, (u(t + h) - u(t)) / h: the panels move with the
+      // velocity that takes them from their last solved position to this one.
+      p.u_rate = (p.actuator - before) / h;
     }
     Eigen::VectorXd state() const override { return {}; }
     Eigen::VectorXd derivative() const override { return {}; }

@@ -7,7 +7,7 @@
 //      evaluated on the kite state at t; the steering actuator (a rate-limited first-order lag,
 //      CosimOptions) advances from u(t) to u(t + h), and the session gets the shape u(t + h).
 //   2. Aerodynamics: SetState(pose, velocity, angular velocity omega of kite.h at t, steering
-//      amplitude u(t + h) and its rate du/dt(t + h) when steering_rate is on), then Step(h): the session moves the kite rigidly over the step, sheds
+//      amplitude u(t + h), and its rate when steering_rate is on), then Step(h): the session moves the kite rigidly over the step, sheds
 //      and convects the wake and answers the pressure force F_a and the moment about the
 //      attachment point at t + h (world frame).
 //   3. Kite and tether: CVODE integrates the ODE from t to t + h with F_a and the yaw moment
@@ -97,10 +97,14 @@ struct CosimOptions {
   /// unbounded as the master halves h; a finite actuator rate keeps it bounded.
   double actuator_time_constant = 0.05;  ///< tau, s
   double actuator_max_rate = 4.0;        ///< 1/s
-  /// Hand the session the steering rate du/dt at t + h with the amplitude (mode_rates): the
-  /// panels then move with the deformation velocity in the boundary condition and the pressure.
-  /// false: the shape changes quasi-statically (the behaviour before the rates existed).
-  bool steering_rate = true;
+  /// Hand the session the steering rate with the amplitude (mode_rates: the step's mean rate
+  /// (u(t + h) - u(t)) / h), so that the panels move with the deformation velocity in the
+  /// boundary condition and the pressure. Off by default: with this first-order actuator the
+  /// rate jumps whenever the held command changes, the session's -rho dmu/dt then carries the
+  /// steering mode's own added-mass reaction to that jump, and the master rejects about 20
+  /// times as many steps (12 s flight: 597 against 31 rejections, 3x the wall time); a smooth
+  /// (second-order) actuator is the way to turn it on by default.
+  bool steering_rate = false;
   double max_speed = 300.0;      ///< m/s; a faster kite stops the run (diverged)
   PathSpec path;
   ControllerGains gains;
