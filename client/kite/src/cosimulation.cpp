@@ -63,7 +63,7 @@ struct Cosimulation::Parts {
   // Coupling variables.
   double u = 0;          // steering amplitude the session gets for the current step: u(t + h)
   double actuator = 0;   // actuator state u(t) (advanced by the steering simulator)
-  double u_rate = 0;     // du/dt at t + h, handed to the session with u (steering_rate)
+  double u_rate = 0;     // (u(t + h) - u(t)) / h, handed to the session with u (steering_rate)
   double command = 0;    // u_cmd of the last step
   Controller::Output control;
   client::Loads loads;          // of the last aero step

@@ -200,34 +200,23 @@ void Solver::check(const State& state) const {
       bad(name + ".pose.attitude is not a normalisable quaternion (norm " + num(qn) + ")");
     if (!bs.velocity.allFinite()) bad(name + ".velocity is not finite");
     if (!bs.angular_velocity.allFinite()) bad(name + ".angular_velocity is not finite");
-    if (!bs.surface_nodes.empty()) {
-      if (bs.surface_nodes.size() != bodies[b].surfaces.size())
-        bad(name + ".surface_nodes: expected " + num(bodies[b].surfaces.size()) +
-            " surfaces, got " + num(bs.surface_nodes.size()));
-      for (std::size_t s = 0; s < bs.surface_nodes.size(); ++s) {
-        if (bs.surface_nodes[s].size() != bodies[b].surfaces[s].node_count())
-          bad(name + ".surface_nodes[" + num(s) + "]: expected " +
-              num(bodies[b].surfaces[s].node_count()) + " nodes, got " +
-              num(bs.surface_nodes[s].size()));
-        for (std::size_t v = 0; v < bs.surface_nodes[s].size(); ++v)
-          if (!bs.surface_nodes[s][v].allFinite())
-            bad(name + ".surface_nodes[" + num(s) + "][" + num(v) + "] is not finite");
+    // Per-node arrays (shape, deformation velocity): empty, or one finite vector per node.
+    auto check_per_node = [&](const std::vector<std::vector<Vector3>>& per_surface, const std::string& field) {
+      if (per_surface.empty()) return;
+      if (per_surface.size() != bodies[b].surfaces.size())
+        bad(field + ": expected " + num(bodies[b].surfaces.size()) + " surfaces, got " +
+            num(per_surface.size()));
+      for (std::size_t s = 0; s < per_surface.size(); ++s) {
+        if (per_surface[s].size() != bodies[b].surfaces[s].node_count())
+          bad(field + "[" + num(s) + "]: expected " + num(bodies[b].surfaces[s].node_count()) +
+              " nodes, got " + num(per_surface[s].size()));
+        for (std::size_t v = 0; v < per_surface[s].size(); ++v)
+          if (!per_surface[s][v].allFinite())
+            bad(field + "[" + num(s) + "][" + num(v) + "] is not finite");
       }
-    }
-    if (!bs.surface_node_velocities.empty()) {
-      const auto& vel = bs.surface_node_velocities;
-      if (vel.size() != bodies[b].surfaces.size())
-        bad(name + ".surface_node_velocities: expected " + num(bodies[b].surfaces.size()) +
-            " surfaces, got " + num(vel.size()));
-      for (std::size_t s = 0; s < vel.size(); ++s) {
-        if (vel[s].size() != bodies[b].surfaces[s].node_count())
-          bad(name + ".surface_node_velocities[" + num(s) + "]: expected " +
-              num(bodies[b].surfaces[s].node_count()) + " nodes, got " + num(vel[s].size()));
-        for (std::size_t v = 0; v < vel[s].size(); ++v)
-          if (!vel[s][v].allFinite())
-            bad(name + ".surface_node_velocities[" + num(s) + "][" + num(v) + "] is not finite");
-      }
-    }
+    };
+    check_per_node(bs.surface_nodes, name + ".surface_nodes");
+    check_per_node(bs.surface_node_velocities, name + ".surface_node_velocities");
   }
 }
 

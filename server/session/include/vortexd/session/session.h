@@ -14,8 +14,8 @@
 //   and convected). A retry of the last step (expected_index == step_index() - 1 and the same
 //   dt, bit for bit) returns the stored result with replayed = true and changes nothing. Any
 //   other index is kAborted.
-// - Checkpoints: save() stores a copy of the whole session state (panel State, mode amplitudes,
-//   step index, the stored last step) under a new id; at most Limits::max_saved_states are kept,
+// - Checkpoints: save() stores a copy of the whole session state (panel State, mode amplitudes
+//   and rates, step index, the stored last step) under a new id; at most Limits::max_saved_states are kept,
 //   saving more evicts the oldest. restore(id) puts it back bit for bit; later calls then give
 //   bit-identical results.
 // - Durability (optional, store.h): a session attached to a Store writes every mutation
