@@ -102,7 +102,7 @@ struct CosimOptions {
   /// boundary condition and the pressure. Off by default: with this first-order actuator the
   /// rate jumps whenever the held command changes, the session's -rho dmu/dt then carries the
   /// steering mode's own added-mass reaction to that jump, and the master rejects about 20
-  /// times as many steps (12 s flight: 597 against 31 rejections, 3x the wall time); a smooth
+  /// times as many steps (12 s flight: 586 against 31 rejections, 3x the wall time); a smooth
   /// (second-order) actuator is the way to turn it on by default.
   bool steering_rate = false;
   double max_speed = 300.0;      ///< m/s; a faster kite stops the run (diverged)
