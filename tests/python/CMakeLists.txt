@@ -21,6 +21,7 @@ endif()
 # The C++ side of the bit-identity check and of client/python/bench/bench_step.py.
 add_executable(vortexd_py_reference reference_client.cpp)
 target_link_libraries(vortexd_py_reference PRIVATE vortexd::client)
+target_include_directories(vortexd_py_reference PRIVATE ${PROJECT_SOURCE_DIR}/tests/service)
 
 set(site ${CMAKE_CURRENT_BINARY_DIR}/site)
 add_test(NAME Python.Install

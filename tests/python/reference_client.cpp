@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "kite_wing_request.h"
 #include "vortexd/client/client.h"
 
 namespace {
@@ -128,17 +129,7 @@ int run_bench(const std::string& address, const std::string& dat_path) {
   req.set_density(1.225);
   req.set_label("bench_step C++");
   req.mutable_wake()->set_max_rows(50);
-  auto* body = req.add_bodies();
-  body->set_name("kite");
-  auto* w = body->add_surfaces()->mutable_wing();
-  w->mutable_airfoil()->set_dat_text(read_text(dat_path));
-  w->set_airfoil_panels(18);
-  w->set_span(11.25);
-  w->set_spanwise_panels(18);
-  w->set_root_chord(3.0);
-  w->set_tip_chord(0.75);
-  w->set_alignment(v1::WingSpec::ALIGN_TRAILING_EDGE);
-  w->set_arc_radius(5.0237);
+  *req.add_bodies() = vortexd::testing::kite_wing_body(read_text(dat_path));
   Session s = client.create_session(req);
   const double a = 8.0 * std::numbers::pi / 180.0;
   s.set_wind(10.0 * Eigen::Vector3d(std::cos(a), 0.0, std::sin(a)));

@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "daemon_fixture.h"
+#include "kite_wing_request.h"
 #include "vortexd/client/health.h"
 #include "vortexd/panel/airfoil.h"
 #include "vortexd/panel/body.h"
@@ -155,27 +156,9 @@ std::string clark_y_text() {
   return s.str();
 }
 
-/// The kite of KITE.md as a parametric wing (Clark-Y, 18 x 18 panels plus tip caps).
+/// The kite as a parametric wing (Clark-Y, 18 x 18 panels plus tip caps; kite_wing_request.h).
 v1::BodySpec kite_message(bool steering_mode) {
-  v1::BodySpec body;
-  body.set_name("kite");
-  auto* s = body.add_surfaces();
-  s->set_name("canopy");
-  auto* w = s->mutable_wing();
-  w->mutable_airfoil()->set_dat_text(clark_y_text());
-  w->set_airfoil_panels(18);
-  w->set_span(11.25);
-  w->set_spanwise_panels(18);
-  w->set_root_chord(3.0);
-  w->set_tip_chord(0.75);
-  w->set_alignment(v1::WingSpec::ALIGN_TRAILING_EDGE);
-  w->set_arc_radius(5.0237);
-  if (steering_mode) {
-    auto* m = body.add_modes();
-    m->set_name("steering");
-    m->set_steering_scale(1.0);
-  }
-  return body;
+  return vortexd::testing::kite_wing_body(clark_y_text(), steering_mode);
 }
 
 /// A closed unit cube (6 outward quads), non-lifting: nodes (+-0.5)^3, index x + 2y + 4z.
