@@ -183,17 +183,27 @@ TEST(Unsteady, BadStepIsRejectedAndLeavesTheStateAlone) {
   s.wind = wind_at(10.0, 2.0 * kDeg);
   solver.step(s, 0.01);
   const State before = s;
+  // After each refused step, everything the step would change is as it was.
+  auto expect_unchanged = [&](const char* what) {
+    EXPECT_EQ(s.doublet, before.doublet) << what;
+    EXPECT_EQ(s.pressure, before.pressure) << what;
+    EXPECT_EQ(s.time, before.time) << what;
+    EXPECT_EQ(s.step_index, before.step_index) << what;
+    EXPECT_EQ(s.wakes[0].nodes, before.wakes[0].nodes) << what;
+    EXPECT_EQ(s.wakes[0].strength, before.wakes[0].strength) << what;
+  };
   for (double dt : {0.0, -1e-3, std::numeric_limits<double>::quiet_NaN(),
-                    std::numeric_limits<double>::infinity()})
+                    std::numeric_limits<double>::infinity()}) {
     EXPECT_THROW(solver.step(s, dt), std::invalid_argument);
+    expect_unchanged("bad dt");
+  }
   s.bodies[0].pose.attitude.coeffs().setZero();
   EXPECT_THROW(solver.step(s, 0.01), std::invalid_argument);
+  expect_unchanged("zero attitude");
   s = before;
   s.wind.x() = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(solver.step(s, 0.01), std::invalid_argument);
-  s = before;
-  EXPECT_EQ(s.doublet, before.doublet);
-  EXPECT_EQ(s.time, before.time);
+  expect_unchanged("non-finite wind");
 }
 
 // A huge dt (tests/fuzz found 1e189) must not overflow the engine's wake row count: step()
