@@ -585,165 +585,203 @@ std::uint64_t edge_key(int a, int b) {
          static_cast<std::uint32_t>(hi);
 }
 
-std::vector<Surface> build_surfaces(const RawMesh& mesh, const std::string& source,
-                                    const GmshOptions& options) {
-  if (mesh.panels.empty()) {
-    throw GmshError(source, 0,
-                    "no surface elements (3-node triangles or 4-node quadrangles) in the file");
-  }
+// One imported surface before it is built: its name and its elements (indices in mesh.panels).
+struct Group {
+  std::string name;
+  std::vector<std::size_t> elements;
+};
 
-  // Physical surface groups, in increasing tag.
+// The surfaces to build: one per physical surface group, in increasing tag, or one named after
+// the file when the mesh has no physical surface groups.
+std::vector<Group> group_elements(const RawMesh& mesh, const std::string& source) {
   std::set<int> group_tags;
   for (const auto& p : mesh.panels) group_tags.insert(p.groups.begin(), p.groups.end());
-  struct Group {
-    std::string name;
-    std::vector<std::size_t> elements;
-  };
   std::vector<Group> groups;
   if (group_tags.empty()) {
     std::string stem = std::filesystem::path(source).stem().string();
     Group g{stem.empty() ? std::string("gmsh") : stem, {}};
     for (std::size_t i = 0; i < mesh.panels.size(); ++i) g.elements.push_back(i);
     groups.push_back(std::move(g));
-  } else {
-    std::map<int, std::size_t> slot;
-    for (int tag : group_tags) {
-      const auto it = mesh.names.find({2, tag});
-      slot[tag] = groups.size();
-      groups.push_back({it != mesh.names.end() ? it->second : "physical_" + std::to_string(tag), {}});
-    }
-    for (std::size_t i = 0; i < mesh.panels.size(); ++i) {
-      // An element listed twice in the same group (MSH 2 duplicates) is kept once.
-      std::set<int> mine(mesh.panels[i].groups.begin(), mesh.panels[i].groups.end());
-      for (int tag : mine) groups[slot[tag]].elements.push_back(i);
+    return groups;
+  }
+  std::map<int, std::size_t> slot;
+  for (int tag : group_tags) {
+    const auto it = mesh.names.find({2, tag});
+    slot[tag] = groups.size();
+    groups.push_back({it != mesh.names.end() ? it->second : "physical_" + std::to_string(tag), {}});
+  }
+  for (std::size_t i = 0; i < mesh.panels.size(); ++i) {
+    // An element listed twice in the same group (MSH 2 duplicates) is kept once.
+    std::set<int> mine(mesh.panels[i].groups.begin(), mesh.panels[i].groups.end());
+    for (int tag : mine) groups[slot[tag]].elements.push_back(i);
+  }
+  return groups;
+}
+
+// The physical curve tags the trailing-edge group name designates: those named te_name in
+// $PhysicalNames, and the tag N of a name "physical_N". Throws when there is none.
+std::set<int> trailing_edge_tags(const RawMesh& mesh, const std::string& source,
+                                 const std::string& te_name) {
+  std::set<int> te_tags;
+  for (const auto& [key, name] : mesh.names)
+    if (key.first == 1 && name == te_name) te_tags.insert(key.second);
+  if (te_name.rfind("physical_", 0) == 0) {
+    const std::string digits = te_name.substr(9);
+    int tag = 0;
+    const auto [p, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), tag);
+    if (ec == std::errc() && p == digits.data() + digits.size() && !digits.empty()) {
+      te_tags.insert(tag);
     }
   }
+  if (te_tags.empty()) {
+    throw GmshError(source, 0, "no physical curve group named '" + te_name +
+                                   "' (the trailing-edge group) in $PhysicalNames");
+  }
+  return te_tags;
+}
 
-  // Trailing-edge lines.
+// The 2-node line elements of the trailing-edge group, in file order, duplicates removed; none
+// when options.trailing_edge_group is empty. Throws on other line types, on a line with two equal
+// nodes and on a group without lines.
+std::vector<const RawLine*> trailing_edge_lines(const RawMesh& mesh, const std::string& source,
+                                                const GmshOptions& options) {
   std::vector<const RawLine*> te_lines;
   const std::string& te_name = options.trailing_edge_group;
-  if (!te_name.empty()) {
-    std::set<int> te_tags;
-    for (const auto& [key, name] : mesh.names)
-      if (key.first == 1 && name == te_name) te_tags.insert(key.second);
-    if (te_name.rfind("physical_", 0) == 0) {
-      const std::string digits = te_name.substr(9);
-      int tag = 0;
-      const auto [p, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), tag);
-      if (ec == std::errc() && p == digits.data() + digits.size() && !digits.empty()) {
-        te_tags.insert(tag);
-      }
+  if (te_name.empty()) return te_lines;
+  const std::set<int> te_tags = trailing_edge_tags(mesh, source, te_name);
+  std::unordered_set<std::uint64_t> seen;
+  for (const auto& l : mesh.lines) {
+    const bool marked = std::any_of(l.groups.begin(), l.groups.end(),
+                                    [&](int g) { return te_tags.count(g) > 0; });
+    if (!marked) continue;
+    if (l.type != kLine) {
+      throw GmshError(source, l.line,
+                      "trailing-edge group '" + te_name + "' holds a line element of type " +
+                          std::to_string(l.type) + "; only 2-node lines (type 1) are supported");
     }
-    if (te_tags.empty()) {
-      throw GmshError(source, 0, "no physical curve group named '" + te_name +
-                                     "' (the trailing-edge group) in $PhysicalNames");
+    if (l.a == l.b) {
+      throw GmshError(source, l.line, "trailing-edge line element has two equal nodes");
     }
-    std::unordered_set<std::uint64_t> seen;
-    for (const auto& l : mesh.lines) {
-      const bool marked = std::any_of(l.groups.begin(), l.groups.end(),
-                                      [&](int g) { return te_tags.count(g) > 0; });
-      if (!marked) continue;
-      if (l.type != kLine) {
-        throw GmshError(source, l.line,
-                        "trailing-edge group '" + te_name + "' holds a line element of type " +
-                            std::to_string(l.type) + "; only 2-node lines (type 1) are supported");
-      }
-      if (l.a == l.b) {
-        throw GmshError(source, l.line, "trailing-edge line element has two equal nodes");
-      }
-      if (seen.insert(edge_key(l.a, l.b)).second) te_lines.push_back(&l);
-    }
-    if (te_lines.empty()) {
-      throw GmshError(source, 0, "physical curve group '" + te_name +
-                                     "' (the trailing-edge group) holds no 2-node line elements");
-    }
+    if (seen.insert(edge_key(l.a, l.b)).second) te_lines.push_back(&l);
   }
-  std::unordered_set<std::uint64_t> te_keys;
-  for (const RawLine* l : te_lines) te_keys.insert(edge_key(l->a, l->b));
-  std::vector<bool> te_found(te_lines.size(), false);
-
-  Vector3 up = options.upper_direction.normalized();
-  std::vector<Surface> surfaces;
-  surfaces.reserve(groups.size());
-  std::vector<int> local(mesh.nodes.size(), -1);
-  for (const Group& g : groups) {
-    std::fill(local.begin(), local.end(), -1);
-    for (std::size_t e : g.elements) {
-      const auto& p = mesh.panels[e].nodes;
-      for (int k = 0; k < (p[3] < 0 ? 3 : 4); ++k) local[p[k]] = 0;
-    }
-    std::vector<Vector3> nodes;
-    for (std::size_t v = 0; v < mesh.nodes.size(); ++v) {
-      if (local[v] < 0) continue;
-      local[v] = static_cast<int>(nodes.size());
-      nodes.push_back(mesh.nodes[v]);
-    }
-    std::vector<Surface::Panel> panels;
-    panels.reserve(g.elements.size());
-    std::unordered_map<std::uint64_t, std::vector<int>> te_panels;  // edge -> local panels
-    for (std::size_t e : g.elements) {
-      const auto& raw = mesh.panels[e].nodes;
-      Surface::Panel p{local[raw[0]], local[raw[1]], local[raw[2]], raw[3] < 0 ? -1 : local[raw[3]]};
-      if (options.flip_normals) {
-        if (p[3] < 0) std::swap(p[1], p[2]);
-        else std::swap(p[1], p[3]);
-      }
-      const int c = p[3] < 0 ? 3 : 4;
-      if (!te_keys.empty()) {
-        for (int k = 0; k < c; ++k) {
-          const std::uint64_t key = edge_key(raw[k], raw[(k + 1) % c]);
-          if (te_keys.count(key)) te_panels[key].push_back(static_cast<int>(panels.size()));
-        }
-      }
-      panels.push_back(p);
-    }
-
-    std::vector<TrailingEdgeSegment> segments;
-    for (std::size_t t = 0; t < te_lines.size(); ++t) {
-      const RawLine& l = *te_lines[t];
-      const auto it = te_panels.find(edge_key(l.a, l.b));
-      if (it == te_panels.end()) continue;
-      te_found[t] = true;
-      const std::vector<int>& sharing = it->second;
-      auto describe = [&]() {
-        return "trailing-edge edge between nodes " + std::to_string(mesh.node_tags[l.a]) +
-               " and " + std::to_string(mesh.node_tags[l.b]);
-      };
-      if (sharing.size() != 2) {
-        throw GmshError(source, l.line,
-                        describe() + " is shared by " + std::to_string(sharing.size()) +
-                            " panel(s) of surface '" + g.name +
-                            "'; a trailing-edge edge must be shared by exactly two panels");
-      }
-      const int a = local[l.a], b = local[l.b];
-      const int p0 = sharing[0], p1 = sharing[1];
-      // A consistently oriented pair traverses the edge once in each direction.
-      const bool forward0 = lists_forward(panels[p0], a, b);
-      const bool forward1 = lists_forward(panels[p1], a, b);
-      if (forward0 == forward1) {
-        throw GmshError(source, l.line,
-                        describe() + ": its two panels list it in the same direction "
-                                     "(inconsistent orientation) in surface '" + g.name + "'");
-      }
-      const double d0 = unit_normal(nodes, panels[p0]).dot(up);
-      const double d1 = unit_normal(nodes, panels[p1]).dot(up);
-      if (!(std::abs(d0 - d1) > 1e-9)) {
-        throw GmshError(source, l.line,
-                        describe() + ": cannot tell the upper panel, both normals have the same "
-                                     "component along upper_direction");
-      }
-      TrailingEdgeSegment seg;
-      const bool first_is_upper = d0 > d1;
-      seg.upper_panel = first_is_upper ? p0 : p1;
-      seg.lower_panel = first_is_upper ? p1 : p0;
-      const bool upper_forward = first_is_upper ? forward0 : forward1;
-      seg.node_a = upper_forward ? a : b;
-      seg.node_b = upper_forward ? b : a;
-      segments.push_back(seg);
-    }
-    const SurfaceKind kind = segments.empty() ? SurfaceKind::kNonLifting : SurfaceKind::kLifting;
-    surfaces.emplace_back(g.name, kind, std::move(nodes), std::move(panels), std::move(segments));
+  if (te_lines.empty()) {
+    throw GmshError(source, 0, "physical curve group '" + te_name +
+                                   "' (the trailing-edge group) holds no 2-node line elements");
   }
+  return te_lines;
+}
+
+// A group's nodes and panels in surface-local numbering, and for each trailing-edge edge
+// (edge_key of global nodes) the local panels that have it.
+struct LocalMesh {
+  std::vector<Vector3> nodes;
+  std::vector<Surface::Panel> panels;
+  std::unordered_map<std::uint64_t, std::vector<int>> te_panels;
+};
+
+// Renumbers the group's nodes in increasing global index; local (one entry per global node) is
+// work space, left holding the global -> local map of this group (-1 for nodes not in it).
+LocalMesh localise_group(const RawMesh& mesh, const Group& g, const GmshOptions& options,
+                         const std::unordered_set<std::uint64_t>& te_keys,
+                         std::vector<int>& local) {
+  LocalMesh out;
+  std::fill(local.begin(), local.end(), -1);
+  for (std::size_t e : g.elements) {
+    const auto& p = mesh.panels[e].nodes;
+    for (int k = 0; k < (p[3] < 0 ? 3 : 4); ++k) local[p[k]] = 0;
+  }
+  for (std::size_t v = 0; v < mesh.nodes.size(); ++v) {
+    if (local[v] < 0) continue;
+    local[v] = static_cast<int>(out.nodes.size());
+    out.nodes.push_back(mesh.nodes[v]);
+  }
+  out.panels.reserve(g.elements.size());
+  for (std::size_t e : g.elements) {
+    const auto& raw = mesh.panels[e].nodes;
+    Surface::Panel p{local[raw[0]], local[raw[1]], local[raw[2]], raw[3] < 0 ? -1 : local[raw[3]]};
+    if (options.flip_normals) {
+      if (p[3] < 0) std::swap(p[1], p[2]);
+      else std::swap(p[1], p[3]);
+    }
+    const int c = p[3] < 0 ? 3 : 4;
+    if (!te_keys.empty()) {
+      for (int k = 0; k < c; ++k) {
+        const std::uint64_t key = edge_key(raw[k], raw[(k + 1) % c]);
+        if (te_keys.count(key)) out.te_panels[key].push_back(static_cast<int>(out.panels.size()));
+      }
+    }
+    out.panels.push_back(p);
+  }
+  return out;
+}
+
+// The segment of trailing-edge line l, whose edge the local panels `sharing` have: the upper
+// panel is the one whose normal has the larger component along up, and node_a -> node_b follows
+// the upper panel. Throws unless exactly two consistently oriented panels share the edge and
+// their normals tell upper from lower.
+TrailingEdgeSegment trailing_edge_segment(const RawMesh& mesh, const std::string& source,
+                                          const std::string& surface_name, const LocalMesh& m,
+                                          const std::vector<int>& local, const RawLine& l,
+                                          const std::vector<int>& sharing, const Vector3& up) {
+  auto describe = [&]() {
+    return "trailing-edge edge between nodes " + std::to_string(mesh.node_tags[l.a]) + " and " +
+           std::to_string(mesh.node_tags[l.b]);
+  };
+  if (sharing.size() != 2) {
+    throw GmshError(source, l.line,
+                    describe() + " is shared by " + std::to_string(sharing.size()) +
+                        " panel(s) of surface '" + surface_name +
+                        "'; a trailing-edge edge must be shared by exactly two panels");
+  }
+  const int a = local[l.a], b = local[l.b];
+  const int p0 = sharing[0], p1 = sharing[1];
+  // A consistently oriented pair traverses the edge once in each direction.
+  const bool forward0 = lists_forward(m.panels[p0], a, b);
+  const bool forward1 = lists_forward(m.panels[p1], a, b);
+  if (forward0 == forward1) {
+    throw GmshError(source, l.line,
+                    describe() + ": its two panels list it in the same direction "
+                                 "(inconsistent orientation) in surface '" + surface_name + "'");
+  }
+  const double d0 = unit_normal(m.nodes, m.panels[p0]).dot(up);
+  const double d1 = unit_normal(m.nodes, m.panels[p1]).dot(up);
+  if (!(std::abs(d0 - d1) > 1e-9)) {
+    throw GmshError(source, l.line,
+                    describe() + ": cannot tell the upper panel, both normals have the same "
+                                 "component along upper_direction");
+  }
+  TrailingEdgeSegment seg;
+  const bool first_is_upper = d0 > d1;
+  seg.upper_panel = first_is_upper ? p0 : p1;
+  seg.lower_panel = first_is_upper ? p1 : p0;
+  const bool upper_forward = first_is_upper ? forward0 : forward1;
+  seg.node_a = upper_forward ? a : b;
+  seg.node_b = upper_forward ? b : a;
+  return seg;
+}
+
+// The segments of the trailing-edge lines that are edges of this group's panels, in line order;
+// marks in te_found the lines it used.
+std::vector<TrailingEdgeSegment> trailing_edge_segments(
+    const RawMesh& mesh, const std::string& source, const std::string& surface_name,
+    const LocalMesh& m, const std::vector<int>& local,
+    const std::vector<const RawLine*>& te_lines, const Vector3& up, std::vector<bool>& te_found) {
+  std::vector<TrailingEdgeSegment> segments;
+  for (std::size_t t = 0; t < te_lines.size(); ++t) {
+    const RawLine& l = *te_lines[t];
+    const auto it = m.te_panels.find(edge_key(l.a, l.b));
+    if (it == m.te_panels.end()) continue;
+    te_found[t] = true;
+    segments.push_back(
+        trailing_edge_segment(mesh, source, surface_name, m, local, l, it->second, up));
+  }
+  return segments;
+}
+
+// Throws for the first trailing-edge line that is an edge of no imported panel.
+void check_trailing_edges_found(const RawMesh& mesh, const std::string& source,
+                                const std::vector<const RawLine*>& te_lines,
+                                const std::vector<bool>& te_found) {
   for (std::size_t t = 0; t < te_lines.size(); ++t) {
     if (!te_found[t]) {
       const RawLine& l = *te_lines[t];
@@ -755,6 +793,33 @@ std::vector<Surface> build_surfaces(const RawMesh& mesh, const std::string& sour
                       "panels");
     }
   }
+}
+
+std::vector<Surface> build_surfaces(const RawMesh& mesh, const std::string& source,
+                                    const GmshOptions& options) {
+  if (mesh.panels.empty()) {
+    throw GmshError(source, 0,
+                    "no surface elements (3-node triangles or 4-node quadrangles) in the file");
+  }
+  const std::vector<Group> groups = group_elements(mesh, source);
+  const std::vector<const RawLine*> te_lines = trailing_edge_lines(mesh, source, options);
+  std::unordered_set<std::uint64_t> te_keys;
+  for (const RawLine* l : te_lines) te_keys.insert(edge_key(l->a, l->b));
+  std::vector<bool> te_found(te_lines.size(), false);
+
+  Vector3 up = options.upper_direction.normalized();
+  std::vector<Surface> surfaces;
+  surfaces.reserve(groups.size());
+  std::vector<int> local(mesh.nodes.size(), -1);
+  for (const Group& g : groups) {
+    LocalMesh m = localise_group(mesh, g, options, te_keys, local);
+    std::vector<TrailingEdgeSegment> segments =
+        trailing_edge_segments(mesh, source, g.name, m, local, te_lines, up, te_found);
+    const SurfaceKind kind = segments.empty() ? SurfaceKind::kNonLifting : SurfaceKind::kLifting;
+    surfaces.emplace_back(g.name, kind, std::move(m.nodes), std::move(m.panels),
+                          std::move(segments));
+  }
+  check_trailing_edges_found(mesh, source, te_lines, te_found);
   return surfaces;
 }
 
