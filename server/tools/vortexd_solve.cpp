@@ -527,25 +527,27 @@ int run(const Setup& setup) {
   return 0;
 }
 
-}  // namespace
+// ---------------------------------------------------------------------------------------------
+// The command line: the flags, their combinations, and the exit status of the run
 
-int main(int argc, char** argv) {
-  Config c;
-  CLI::App app{
-      "vortexd-solve: steady source-doublet panel solutions of a lofted wing (default) or a Gmsh "
-      "mesh over a sweep of angles of attack; coefficients as CSV on stdout.",
-      kProgram};
-  app.footer(kFooter);
-  app.get_formatter()->column_width(34);
+/// The flags whose presence the cross-flag checks look at.
+struct Flags {
+  CLI::Option* naca = nullptr;
+  CLI::Option* dat = nullptr;
+  CLI::Option* mesh = nullptr;
+  std::vector<CLI::Option*> wing;       ///< every wing geometry flag (--naca and --dat included)
+  std::vector<CLI::Option*> mesh_only;  ///< the flags that need --mesh
+};
 
+void add_wing_flags(CLI::App& app, Config& c, Flags& f) {
   const std::string g_geom = "Wing geometry (the default body; not with --mesh)";
-  auto* o_naca = app.add_option("--naca", c.naca, "NACA 4-digit section code")
-                     ->capture_default_str()->type_name("CODE")->group(g_geom);
-  auto* o_dat = app.add_option("--dat", c.dat, "Airfoil coordinate file (Selig or Lednicer .dat); "
-                               "re-panelled with cosine spacing")
-                    ->type_name("FILE")->group(g_geom);
-  std::vector<CLI::Option*> wing_options = {o_naca, o_dat};
-  auto wing_opt = [&](CLI::Option* o) { wing_options.push_back(o->group(g_geom)); return o; };
+  f.naca = app.add_option("--naca", c.naca, "NACA 4-digit section code")
+               ->capture_default_str()->type_name("CODE")->group(g_geom);
+  f.dat = app.add_option("--dat", c.dat, "Airfoil coordinate file (Selig or Lednicer .dat); "
+                         "re-panelled with cosine spacing")
+              ->type_name("FILE")->group(g_geom);
+  f.wing = {f.naca, f.dat};
+  auto wing_opt = [&](CLI::Option* o) { f.wing.push_back(o->group(g_geom)); return o; };
   wing_opt(app.add_option("--span", c.span, "Span b along the wing (flat span; arc length when bent), m")->type_name("M")
                ->capture_default_str());
   wing_opt(app.add_option("--root-chord", c.root_chord, "Root chord (centre chord for elliptic), m")->type_name("M")
@@ -578,13 +580,15 @@ int main(int argc, char** argv) {
                           "Bend the span onto an arc of this radius, m (0 = flat; > 0 tips down, "
                           "< 0 tips up; |span / 2R| < pi)")->type_name("M")
                ->capture_default_str());
+}
 
+void add_mesh_flags(CLI::App& app, Config& c, Flags& f) {
   const std::string g_mesh = "Gmsh mesh (instead of the wing)";
-  auto* o_mesh = app.add_option("--mesh", c.mesh,
-                                "Gmsh ASCII .msh file (MSH 2.2 or 4.1) of closed triangle/quad "
-                                "surfaces, normals pointing into the fluid")
-                     ->type_name("FILE")->group(g_mesh);
-  std::vector<CLI::Option*> mesh_options = {
+  f.mesh = app.add_option("--mesh", c.mesh,
+                          "Gmsh ASCII .msh file (MSH 2.2 or 4.1) of closed triangle/quad "
+                          "surfaces, normals pointing into the fluid")
+               ->type_name("FILE")->group(g_mesh);
+  f.mesh_only = {
       app.add_option("--te-group", c.te_group,
                      "Physical line group marking the trailing edge (lifting body); without it "
                      "every surface is non-lifting")
@@ -594,7 +598,9 @@ int main(int argc, char** argv) {
       app.add_flag("--flip-normals", c.flip_normals, "Reverse the orientation of every mesh panel")
           ->group(g_mesh),
   };
+}
 
+void add_reference_flags(CLI::App& app, Config& c) {
   const std::string g_ref = "Reference values";
   app.add_option("--ref-area", c.ref_area,
                  "Reference area S_ref, m^2 (wing default: planform area; mesh: 1, with a warning)")->type_name("M^2")
@@ -610,7 +616,9 @@ int main(int argc, char** argv) {
                  "Moment reference point x,y,z in the body frame, m (wing default: root quarter "
                  "chord 0.25*c_root,0,0; mesh: 0,0,0)")
       ->type_name("X,Y,Z")->group(g_ref);
+}
 
+void add_flow_flags(CLI::App& app, Config& c) {
   const std::string g_flow = "Flow";
   app.add_option("--alpha", c.alpha,
                  "Angle(s) of attack, deg: A, A,B,C or START:STOP:STEP (inclusive)")
@@ -619,7 +627,9 @@ int main(int argc, char** argv) {
       ->capture_default_str()->group(g_flow);
   app.add_option("--speed", c.speed, "Freestream speed V, m/s")->type_name("M/S")->capture_default_str()->group(g_flow);
   app.add_option("--density", c.density, "Fluid density rho, kg/m^3")->type_name("KG/M^3")->capture_default_str()->group(g_flow);
+}
 
+void add_solver_flags(CLI::App& app, Config& c) {
   const std::string g_solver = "Solver";
   app.add_option("--solver", c.solver,
                  "Linear solver: bicgstab (iterative, warm-started between angles) or lu (dense "
@@ -640,7 +650,9 @@ int main(int argc, char** argv) {
   app.add_option("--wake-length", c.wake_length,
                  "Length of the flat steady wake, in multiples of the reference span")->type_name("SPANS")
       ->capture_default_str()->group(g_solver);
+}
 
+void add_output_flags(CLI::App& app, Config& c) {
   const std::string g_out = "Output";
   app.add_option("--vtk", c.vtk_dir, "Write VTK files of every angle into DIR (created if needed)")
       ->type_name("DIR")->group(g_out);
@@ -650,7 +662,25 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet,-q", c.quiet, "No setup or progress lines on stderr (warnings and errors "
                "still appear)")
       ->group(g_out);
+}
 
+/// Declares every flag of the tool, bound to the fields of c, in the order --help lists them.
+Flags add_flags(CLI::App& app, Config& c) {
+  app.footer(kFooter);
+  app.get_formatter()->column_width(34);
+  Flags f;
+  add_wing_flags(app, c, f);
+  add_mesh_flags(app, c, f);
+  add_reference_flags(app, c);
+  add_flow_flags(app, c);
+  add_solver_flags(app, c);
+  add_output_flags(app, c);
+  return f;
+}
+
+/// Parses the command line into the bound Config. Returns the exit status when the program is
+/// done (help printed: 0; a parse error reported: 2), nothing when it should go on.
+std::optional<int> parse_command_line(CLI::App& app, int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -663,17 +693,27 @@ int main(int argc, char** argv) {
     std::cerr << kProgram << ": error: " << e.what() << " (see --help)\n";
     return 2;
   }
+  return std::nullopt;
+}
 
-  const bool is_mesh = o_mesh->count() > 0;
+/// The flag combinations CLI11 is not told about; throws UsageError.
+void check_flag_combination(const Config& c, const Flags& f, bool is_mesh) {
+  // Conflicts are checked here rather than with CLI11's excludes/needs, which would clutter
+  // every line of --help.
+  if (f.naca->count() > 0 && f.dat->count() > 0) throw UsageError("--naca and --dat exclude each other");
+  for (auto* o : f.wing)
+    if (is_mesh && o->count() > 0) throw UsageError(o->get_name() + " is a wing flag: not allowed with --mesh");
+  for (auto* o : f.mesh_only)
+    if (!is_mesh && o->count() > 0) throw UsageError(o->get_name() + " needs --mesh");
+  if (is_mesh && c.mesh.empty()) throw UsageError("--mesh: empty file name");
+}
+
+/// Checks the flags, sets up and runs the sweep; returns the exit status, reporting any failure
+/// on stderr (2 for a usage error, 1 for a runtime failure).
+int check_and_run(const Config& c, const Flags& f) {
+  const bool is_mesh = f.mesh->count() > 0;
   try {
-    // Conflicts are checked here rather than with CLI11's excludes/needs, which would clutter
-    // every line of --help.
-    if (o_naca->count() > 0 && o_dat->count() > 0) throw UsageError("--naca and --dat exclude each other");
-    for (auto* o : wing_options)
-      if (is_mesh && o->count() > 0) throw UsageError(o->get_name() + " is a wing flag: not allowed with --mesh");
-    for (auto* o : mesh_options)
-      if (!is_mesh && o->count() > 0) throw UsageError(o->get_name() + " needs --mesh");
-    if (is_mesh && c.mesh.empty()) throw UsageError("--mesh: empty file name");
+    check_flag_combination(c, f, is_mesh);
     const Setup setup = make_setup(c, is_mesh);
     return run(setup);
   } catch (const UsageError& e) {
@@ -690,4 +730,17 @@ int main(int argc, char** argv) {
     std::cerr << kProgram << ": error: unknown failure\n";
     return 1;
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Config c;
+  CLI::App app{
+      "vortexd-solve: steady source-doublet panel solutions of a lofted wing (default) or a Gmsh "
+      "mesh over a sweep of angles of attack; coefficients as CSV on stdout.",
+      kProgram};
+  const Flags flags = add_flags(app, c);
+  if (const std::optional<int> status = parse_command_line(app, argc, argv)) return *status;
+  return check_and_run(c, flags);
 }
