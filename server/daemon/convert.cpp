@@ -321,15 +321,18 @@ Vector3 unit_axis(bool has, const v1::Vec3& v, const Vector3& fallback,
   return a.normalized();
 }
 
-session::BodySetup body(const v1::BodySpec& b, const std::string& path, PanelBudget& budget) {
-  session::BodySetup out;
-  if (b.name().empty()) invalid(path + ".name is empty: every body needs a name");
-  out.body.name = b.name();
-  if (b.surfaces_size() == 0) invalid(path + ".surfaces is empty: a body needs at least one surface");
+/// What the rest of a body's conversion needs to know about its surfaces.
+struct SurfaceSummary {
+  std::optional<Wing> first_wing;  ///< the body's first wing surface, if any
+  std::vector<int> section_nodes;  ///< per surface: airfoil points of a wing, 0 for a mesh
+  int total_nodes = 0;             ///< nodes of all surfaces
+};
 
-  std::optional<Wing> first_wing;
-  std::vector<int> section_nodes;  // per surface: airfoil points of a wing, 0 for a mesh
-  int total_nodes = 0;
+/// Builds the body's surfaces into `surfaces`, in request order.
+SurfaceSummary body_surfaces(const v1::BodySpec& b, const std::string& path, PanelBudget& budget,
+                             std::vector<panel::Surface>& surfaces) {
+  if (b.surfaces_size() == 0) invalid(path + ".surfaces is empty: a body needs at least one surface");
+  SurfaceSummary out;
   for (int j = 0; j < b.surfaces_size(); ++j) {
     const auto& s = b.surfaces(j);
     const std::string p = item(path + ".surfaces", j);
@@ -337,25 +340,27 @@ session::BodySetup body(const v1::BodySpec& b, const std::string& path, PanelBud
     switch (s.shape_case()) {
       case v1::SurfaceSpec::kWing: {
         Wing w = wing(s.wing(), name, p + ".wing", budget);
-        section_nodes.push_back(w.section_nodes);
-        out.body.surfaces.push_back(w.surface);
-        if (!first_wing) first_wing = std::move(w);
+        out.section_nodes.push_back(w.section_nodes);
+        surfaces.push_back(w.surface);
+        if (!out.first_wing) out.first_wing = std::move(w);
         break;
       }
       case v1::SurfaceSpec::kMesh:
-        section_nodes.push_back(0);
-        out.body.surfaces.push_back(mesh(s.mesh(), name, p + ".mesh", budget));
+        out.section_nodes.push_back(0);
+        surfaces.push_back(mesh(s.mesh(), name, p + ".mesh", budget));
         break;
       default:
         invalid(p + ": needs a shape (wing or mesh)");
     }
-    total_nodes += static_cast<int>(out.body.surfaces.back().node_count());
+    out.total_nodes += static_cast<int>(surfaces.back().node_count());
   }
+  return out;
+}
 
-  // Reference values.
-  const auto& r = b.reference();
-  const std::string rp = path + ".reference";
-  auto& ref = out.body.reference;
+/// The reference values of a body: zero fields default to the first wing's (or to 1 m, except
+/// the area, for a body without wings); the span axis is made exactly normal to the lift axis.
+void reference_values(const v1::ReferenceValues& r, const std::string& rp,
+                      const std::optional<Wing>& first_wing, panel::ReferenceValues& ref) {
   const double area = non_negative(r.area(), rp + ".area", "the first wing's planform area");
   const double chord = non_negative(r.chord(), rp + ".chord", "mean aerodynamic chord");
   const double span = non_negative(r.span(), rp + ".span", "the span");
@@ -380,8 +385,56 @@ session::BodySetup body(const v1::BodySpec& b, const std::string& path, PanelBud
     invalid(rp + ".span_axis: must be normal to lift_axis (their unit vectors' dot product is " +
             num(dot) + ")");
   ref.span_axis = (span_axis - dot * ref.lift_axis).normalized();
+}
 
-  // Modes.
+/// A mode given node by node: one displacement per node of the body, surface after surface.
+std::vector<std::vector<Vector3>> node_displacements(const v1::Mode& m, const std::string& mp,
+                                                     const std::vector<panel::Surface>& surfaces,
+                                                     int total_nodes) {
+  std::vector<std::vector<Vector3>> displacement(surfaces.size());
+  if (m.displacement_size() != total_nodes)
+    invalid(mp + ".displacement has " + std::to_string(m.displacement_size()) +
+            " entries: must have " + std::to_string(total_nodes) + " (the body's node count)");
+  int i = 0;
+  for (std::size_t s = 0; s < surfaces.size(); ++s) {
+    const std::size_t n = surfaces[s].node_count();
+    displacement[s].reserve(n);
+    for (std::size_t q = 0; q < n; ++q, ++i)
+      displacement[s].push_back(vec(m.displacement(i), item(mp + ".displacement", i)));
+  }
+  return displacement;
+}
+
+/// A steering mode of a body made of wings: every node moves along y by steering_scale times
+/// its chordwise fraction.
+std::vector<std::vector<Vector3>> steering_displacements(
+    const v1::Mode& m, const std::string& mp, const std::string& path,
+    const std::vector<panel::Surface>& surfaces, const std::vector<int>& section_nodes) {
+  std::vector<std::vector<Vector3>> displacement(surfaces.size());
+  const double scale = finite(m.steering_scale(), mp + ".steering_scale");
+  if (scale == 0.0)
+    invalid(mp + ": needs a displacement (one per node) or a non-zero steering_scale");
+  for (std::size_t s = 0; s < surfaces.size(); ++s) {
+    if (section_nodes[s] == 0)
+      invalid(mp + ".steering_scale: only for a body made of wings (" + path + ".surfaces[" +
+              std::to_string(s) + "] is a mesh)");
+    std::vector<double> xb;
+    try {
+      xb = panel::chordwise_fractions(surfaces[s], section_nodes[s]);
+    } catch (const std::exception& e) {
+      invalid(mp + ".steering_scale: " + e.what());
+    }
+    displacement[s].reserve(xb.size());
+    for (double x : xb) displacement[s].emplace_back(0.0, scale * x, 0.0);
+  }
+  return displacement;
+}
+
+/// The body's modes, in request order; names must be non-empty and distinct.
+std::vector<session::Mode> body_modes(const v1::BodySpec& b, const std::string& path,
+                                      const std::vector<panel::Surface>& surfaces,
+                                      const SurfaceSummary& summary) {
+  std::vector<session::Mode> out;
   std::set<std::string> names;
   for (int k = 0; k < b.modes_size(); ++k) {
     const auto& m = b.modes(k);
@@ -390,39 +443,22 @@ session::BodySetup body(const v1::BodySpec& b, const std::string& path, PanelBud
     if (!names.insert(m.name()).second) invalid(mp + ".name = '" + m.name() + "': duplicate mode name");
     session::Mode mode;
     mode.name = m.name();
-    const std::size_t surfaces = out.body.surfaces.size();
-    mode.displacement.resize(surfaces);
-    if (m.displacement_size() > 0) {
-      if (m.displacement_size() != total_nodes)
-        invalid(mp + ".displacement has " + std::to_string(m.displacement_size()) +
-                " entries: must have " + std::to_string(total_nodes) + " (the body's node count)");
-      int i = 0;
-      for (std::size_t s = 0; s < surfaces; ++s) {
-        const std::size_t n = out.body.surfaces[s].node_count();
-        mode.displacement[s].reserve(n);
-        for (std::size_t q = 0; q < n; ++q, ++i)
-          mode.displacement[s].push_back(vec(m.displacement(i), item(mp + ".displacement", i)));
-      }
-    } else {
-      const double scale = finite(m.steering_scale(), mp + ".steering_scale");
-      if (scale == 0.0)
-        invalid(mp + ": needs a displacement (one per node) or a non-zero steering_scale");
-      for (std::size_t s = 0; s < surfaces; ++s) {
-        if (section_nodes[s] == 0)
-          invalid(mp + ".steering_scale: only for a body made of wings (" + path + ".surfaces[" +
-                  std::to_string(s) + "] is a mesh)");
-        std::vector<double> xb;
-        try {
-          xb = panel::chordwise_fractions(out.body.surfaces[s], section_nodes[s]);
-        } catch (const std::exception& e) {
-          invalid(mp + ".steering_scale: " + e.what());
-        }
-        mode.displacement[s].reserve(xb.size());
-        for (double x : xb) mode.displacement[s].emplace_back(0.0, scale * x, 0.0);
-      }
-    }
-    out.modes.push_back(std::move(mode));
+    mode.displacement =
+        m.displacement_size() > 0
+            ? node_displacements(m, mp, surfaces, summary.total_nodes)
+            : steering_displacements(m, mp, path, surfaces, summary.section_nodes);
+    out.push_back(std::move(mode));
   }
+  return out;
+}
+
+session::BodySetup body(const v1::BodySpec& b, const std::string& path, PanelBudget& budget) {
+  session::BodySetup out;
+  if (b.name().empty()) invalid(path + ".name is empty: every body needs a name");
+  out.body.name = b.name();
+  const SurfaceSummary summary = body_surfaces(b, path, budget, out.body.surfaces);
+  reference_values(b.reference(), path + ".reference", summary.first_wing, out.body.reference);
+  out.modes = body_modes(b, path, out.body.surfaces, summary);
   return out;
 }
 
