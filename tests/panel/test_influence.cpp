@@ -1,6 +1,7 @@
 // Panel kernels against brute-force quadrature, finite differences and exact identities.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -88,22 +89,70 @@ TEST(Influence, VelocitiesAreGradientsOfPotentials) {
   }
 }
 
+// The far-field bounds of influence.h, over 500 directions around each of a few panel shapes.
+// Potentials: below 1e-4 at ratio 5 for a centrally symmetric panel, falling as (d/r)^4; below
+// 3e-4 at ratio 5 for any other, falling as (d/r)^3 (the bounds at ratio 15 follow from those,
+// so a lower order of fall-off fails). Velocities: below 0.3 (d/r)^2 (source) and 0.6 (d/r)^2
+// (doublet). Measured here, worst over the directions: potentials 5.7e-5 (5:1 rectangle) and
+// 2.2e-4 (equilateral triangle) at ratio 5, 7.0e-7 and 8.1e-6 at ratio 15; velocities 0.24 and
+// 0.52 (d/r)^2 (5:1 rectangle).
 TEST(Influence, FarFieldApproximationIsAccurateBeyondRatio) {
-  const PanelData p = skew_quad();
-  for (double ratio : {5.0, 15.0}) {
-    const double tol = ratio == 5.0 ? 1e-2 : 1e-3;
-    for (const Vector3& dir : {Vector3(1, 0, 0), Vector3(0.3, 0.4, 0.87), Vector3(-1, 1, 1)}) {
-      const Vector3 x = p.centroid + 1.0001 * ratio * p.diameter * dir.normalized();
-      const double exact_d = doublet_potential(p, x, 0.0), far_d = doublet_potential(p, x, ratio);
-      const double exact_s = source_potential(p, x, 0.0), far_s = source_potential(p, x, ratio);
-      const double scale_d = p.area / (4 * kPi * std::pow((x - p.centroid).norm(), 2));
-      EXPECT_NE(exact_d, far_d);  // the far-field branch was taken
-      EXPECT_NEAR(far_d, exact_d, tol * scale_d);
-      EXPECT_NEAR(far_s, exact_s, tol * std::abs(exact_s));
-      EXPECT_LT((doublet_velocity(p, x, ratio, 0) - doublet_velocity(p, x, 0, 0)).norm(),
-                3 * tol * doublet_velocity(p, x, 0, 0).norm());
-      EXPECT_LT((source_velocity(p, x, ratio, 0) - source_velocity(p, x, 0, 0)).norm(),
-                tol * source_velocity(p, x, 0, 0).norm());
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.3, Vector3(1, 2, 3).normalized()).toRotationMatrix();
+  auto tilted = [&](std::array<Vector3, 4> c, int corners) {
+    for (auto& v : c) v = R * v + Vector3(0.2, -0.1, 0.4);
+    return make_panel(c, corners);
+  };
+  struct Shape {
+    const char* name;
+    PanelData panel;
+    bool symmetric;  ///< centrally symmetric: no octupole
+  };
+  const double h = std::sqrt(0.75);
+  const Shape shapes[] = {
+      {"skewed quadrilateral", skew_quad(), false},
+      {"square", tilted({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(1, 1, 0), Vector3(0, 1, 0)}, 4),
+       true},
+      {"5:1 rectangle",
+       tilted({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(1, 0.2, 0), Vector3(0, 0.2, 0)}, 4), true},
+      {"parallelogram",
+       tilted({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(1.4, 0.5, 0), Vector3(0.4, 0.5, 0)}, 4),
+       true},
+      {"equilateral triangle",
+       tilted({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(0.5, h, 0), Vector3(0, 0, 0)}, 3), false},
+      {"scalene triangle",
+       tilted({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(0.3, 0.8, 0), Vector3(0, 0, 0)}, 3), false},
+  };
+  const int n = 500;  // directions, on a Fibonacci sphere
+  for (const Shape& shape : shapes) {
+    const PanelData& p = shape.panel;
+    for (double ratio : {5.0, 15.0}) {
+      const double tol = shape.symmetric ? 1e-4 * std::pow(5.0 / ratio, 4)
+                                         : 3e-4 * std::pow(5.0 / ratio, 3);
+      double worst_potential = 0.0;
+      for (int i = 0; i < n; ++i) {
+        const double z = 1.0 - 2.0 * (i + 0.5) / n, rho = std::sqrt(1.0 - z * z);
+        const double phi = i * kPi * (3.0 - std::sqrt(5.0));
+        const Vector3 dir(rho * std::cos(phi), rho * std::sin(phi), z);
+        const Vector3 x = p.centroid + 1.0001 * ratio * p.diameter * dir;
+        const double r = (x - p.centroid).norm(), dr2 = std::pow(p.diameter / r, 2);
+        const double exact_d = doublet_potential(p, x, 0.0), far_d = doublet_potential(p, x, ratio);
+        const double exact_s = source_potential(p, x, 0.0), far_s = source_potential(p, x, ratio);
+        const double scale_d = p.area / (4 * kPi * r * r);
+        ASSERT_NE(exact_s, far_s) << shape.name;  // the far-field branch was taken
+        EXPECT_NEAR(far_d, exact_d, tol * scale_d) << shape.name << " ratio " << ratio << " dir " << i;
+        EXPECT_NEAR(far_s, exact_s, tol * std::abs(exact_s))
+            << shape.name << " ratio " << ratio << " dir " << i;
+        worst_potential = std::max({worst_potential, std::abs(far_d - exact_d) / scale_d,
+                                    std::abs(far_s - exact_s) / std::abs(exact_s)});
+        const Vector3 vd = doublet_velocity(p, x, 0, 0), vs = source_velocity(p, x, 0, 0);
+        EXPECT_LT((doublet_velocity(p, x, ratio, 0) - vd).norm(), 0.6 * dr2 * vd.norm())
+            << shape.name << " ratio " << ratio << " dir " << i;
+        EXPECT_LT((source_velocity(p, x, ratio, 0) - vs).norm(), 0.3 * dr2 * vs.norm())
+            << shape.name << " ratio " << ratio << " dir " << i;
+      }
+      // The expansion is not exact: the bound is approached, not met trivially.
+      EXPECT_GT(worst_potential, 0.05 * tol) << shape.name << " ratio " << ratio;
     }
   }
 }

@@ -14,12 +14,18 @@
 // - Exact near field: the doublet is the solid angle of the true corners, split into two
 //   triangles (Van Oosterom and Strackee 1983), so non-planar quadrilaterals stay watertight;
 //   the source uses the panel projected onto its mean plane (Hess and Smith 1967).
-// - Far field: beyond far_field_ratio * panel diameter from the centroid the potentials use the
+// - Far field: beyond far_field_ratio * panel diameter d from the centroid the potentials use the
 //   multipole expansion about the centroid up to the quadrupole (second area moments of the
-//   panel), so the error falls as (d/r)^4 for symmetric panels: below 1e-4 relative at ratio 5
-//   (a plain point source/doublet, Katz and Plotkin 10.4, errs by ~0.5% there and shifted the
-//   validation wing's CL by 0.9%). Velocities use the point source / point doublet, error
-//   about (d/r)^2.
+//   panel). The first term left out is the octupole, so the error falls as (d/r)^3, and as
+//   (d/r)^4 for a centrally symmetric panel (parallelogram, rectangle), whose octupole vanishes.
+//   Measured at ratio 5 over 4000 directions, the source relative to its exact value and the
+//   doublet relative to A / (4 pi r^2) (its size on the normal axis; it vanishes in the panel's
+//   plane): below 1e-4 for centrally symmetric panels (at most 6.5e-5, long rectangles) and
+//   below 3e-4 for any convex panel (at most 2.3e-4, triangles and near-triangular quads, over
+//   a few thousand random shapes). A plain point source/doublet (Katz and Plotkin 10.4) errs by
+//   ~0.5% there and shifted the validation wing's CL by 0.9%. Velocities use the point source /
+//   point doublet: relative error below 0.3 (d/r)^2 (source) and 0.6 (d/r)^2 (doublet), at most
+//   0.25 and 0.55 (d/r)^2 measured (long rectangles), about 1% and 2% at ratio 5.
 // - Vortex desingularisation: a vortex segment of length l at perpendicular distance h induces
 //   Biot-Savart velocity with h^2 replaced by h^2 + core^2 (a Rosenhead-Moore-type core), so
 //   velocities stay finite on and near filaments; core = 0 gives the singular law, with points
