@@ -6,8 +6,12 @@
 //   Rayleigh-Plesset balance, p - p_inf = rho (R R'' + 3/2 R'^2) (potential phi = -R^2 R' / r).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
+#include <utility>
+#include <vector>
 
 #include "fixtures.h"
 #include "vortexd/panel/sphere.h"
@@ -23,6 +27,10 @@ std::vector<Vector3> shifted(const std::vector<Vector3>& nodes, const Vector3& d
   std::vector<Vector3> out = nodes;
   for (auto& x : out) x += d;
   return out;
+}
+
+Eigen::Map<const Eigen::VectorXd> as_vector(const std::vector<double>& v) {
+  return {v.data(), static_cast<Eigen::Index>(v.size())};
 }
 
 }  // namespace
@@ -43,7 +51,7 @@ TEST(Deformation, PlungeAsDeformationEqualsRigidPlunge) {
   State deformed = rigid, quasi_static = rigid;  // quasi_static: the shape without its rate
   for (State* s : {&rigid, &deformed, &quasi_static}) solver.solve_steady(*s);
 
-  double worst = 0.0, control = 0.0;
+  double worst = 0.0, worst_state = 0.0, control = 0.0;
   for (int k = 0; k < 25; ++k) {
     const double rate = (z(k + 1) - z(k)) / dt;
     rigid.bodies[0].pose.position = Vector3(0, 0, z(k));
@@ -59,16 +67,26 @@ TEST(Deformation, PlungeAsDeformationEqualsRigidPlunge) {
     const Vector3 fd = compute_loads(*model, deformed, kRho)[0].force;
     const Vector3 fq = compute_loads(*model, quasi_static, kRho)[0].force;
     worst = std::max(worst, (fd - f).norm() / f.norm());
-    if (std::getenv("DBG")) std::printf("k %d rel %.3e mu %.3e sigma %.3e dphi %.3e p %.3e wake %.3e\n", k, (fd - f).norm() / f.norm(),
-      (rigid.doublet - deformed.doublet).norm() / rigid.doublet.norm(), (rigid.source - deformed.source).norm() / rigid.source.norm(),
-      (rigid.dphi_dt - deformed.dphi_dt).norm() / rigid.dphi_dt.norm(), (rigid.pressure - deformed.pressure).norm() / rigid.pressure.norm(),
-      (Eigen::Map<Eigen::VectorXd>(rigid.wakes[0].strength.data(), rigid.wakes[0].strength.size()) - Eigen::Map<Eigen::VectorXd>(deformed.wakes[0].strength.data(), deformed.wakes[0].strength.size())).norm());
+    // Not only the force: the whole state agrees (doublets, sources, dmu/dt, pressures, wake).
+    ASSERT_EQ(rigid.wakes[0].strength.size(), deformed.wakes[0].strength.size());
+    for (const auto& [a, b] : {std::pair{&rigid.doublet, &deformed.doublet},
+                               std::pair{&rigid.source, &deformed.source},
+                               std::pair{&rigid.dphi_dt, &deformed.dphi_dt},
+                               std::pair{&rigid.pressure, &deformed.pressure}})
+      worst_state = std::max(worst_state, (*a - *b).norm() / a->norm());
+    worst_state = std::max(worst_state, (as_vector(rigid.wakes[0].strength) -
+                                         as_vector(deformed.wakes[0].strength)).norm() /
+                                            as_vector(rigid.wakes[0].strength).norm());
     control = std::max(control, (fq - f).norm() / f.norm());
   }
   char text[96];
-  std::snprintf(text, sizeof text, "%.3e (quasi-static: %.3f)", worst, control);
+  std::snprintf(text, sizeof text, "%.3e (state %.3e; quasi-static: %.3f)", worst, worst_state,
+                control);
   RecordProperty("relative_force_difference", text);
-  EXPECT_LT(worst, 1e-6) << "deformation and rigid plunge differ";
+  // The two differ by rounding only (the deformed nodes are shifted, the rigid ones moved with
+  // the pose): measured 1.7e-14 for the force, 1.6e-13 for the state (dmu/dt, the largest).
+  EXPECT_LT(worst, 1e-10) << "deformation and rigid plunge differ";
+  EXPECT_LT(worst_state, 1e-10) << "deformation and rigid plunge differ";
   // The plunge velocity changes the incidence by up to 3.6 deg: leaving it out must show.
   EXPECT_GT(control, 0.2) << "the plunge velocity barely matters: the test would not see it";
 }
