@@ -1,15 +1,17 @@
 // Google Benchmark suite for the vortexd panel method (see tests/bench/README.md).
 //
 // Cases
-//   BM_SteadyCold/threads         new Solver per iteration + one solve_steady (assembly included)
-//   BM_SteadyWarm/threads         one Solver, solve_steady per iteration, alpha 8 <-> 10 deg
-//   BM_UnsteadyStep/rows/threads  one free-wake step with a wake already at `rows` rows
-//   BM_Kernel*                    influence kernels, near field and far field, calls per second
+//   BM_UnsteadyFirst50Steps/threads  the first 50 free-wake steps from an impulsive start
+//   BM_SteadyCold/threads            new Solver per iteration + one solve_steady (with assembly)
+//   BM_SteadyWarm/threads            one Solver, solve_steady per iteration, alpha 8 <-> 10 deg
+//   BM_UnsteadyStep/rows/threads     one free-wake step with a wake already at `rows` rows
+//   BM_Kernel*                       influence kernels, near field and far field, calls per second
 //
 // The wing is the validation wing: NACA 0012 (32 panels around), span 6 m, chord 1 m,
 // 40 uniform spanwise strips, tip caps; rho = 1.2 kg/m^3, 30 m/s, alpha = 10 deg.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -89,7 +91,8 @@ void require_converged(benchmark::State& st, const vp::SolveSummary& s) {
 // ---------------------------------------------------------------------------------------------
 // 0. Vortexje's own figure: the mean cost of the first 50 free-wake steps after an impulsive
 //    start, one wake row shed per step (row_length = V dt = 0.3 m at dt = 0.01 s). One
-//    iteration = 50 steps; the reported time is divided by 50 (per step).
+//    iteration = 50 steps: the reported time is that of all 50; the counter seconds_per_step
+//    is the iteration's wall-clock time divided by 50, the figure to compare with Vortexje's.
 
 void BM_UnsteadyFirst50Steps(benchmark::State& st) {
   const int threads = static_cast<int>(st.range(0));
@@ -99,13 +102,18 @@ void BM_UnsteadyFirst50Steps(benchmark::State& st) {
   options.wake.max_rows = 100;
   vp::Solver solver(wing_model(), options);
   double rows = 0;
+  double seconds = 0.0;  // wall-clock time of the iterations
   for (auto _ : st) {
+    const auto start = std::chrono::steady_clock::now();
     vp::State state = solver.initial_state();
     state.wind = wind_at(10.0);
     for (int k = 0; k < 50; ++k) require_converged(st, solver.step(state, 0.01));
     rows = state.wakes[0].rows();
     benchmark::DoNotOptimize(state.pressure.data());
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
+  st.counters["seconds_per_step"] =
+      benchmark::Counter(seconds / 50.0, benchmark::Counter::kAvgIterations);  // 50 steps each
   st.counters["wake_rows_at_end"] = rows;
   st.counters["solver_threads"] = threads;
 }
