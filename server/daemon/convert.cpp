@@ -331,7 +331,8 @@ struct SurfaceSummary {
 /// Builds the body's surfaces into `surfaces`, in request order.
 SurfaceSummary body_surfaces(const v1::BodySpec& b, const std::string& path, PanelBudget& budget,
                              std::vector<panel::Surface>& surfaces) {
-  if (b.surfaces_size() == 0) invalid(path + ".surfaces is empty: a body needs at least one surface");
+  if (b.surfaces_size() == 0)
+    invalid(path + ".surfaces is empty: a body needs at least one surface");
   SurfaceSummary out;
   for (int j = 0; j < b.surfaces_size(); ++j) {
     const auto& s = b.surfaces(j);

@@ -700,9 +700,11 @@ std::optional<int> parse_command_line(CLI::App& app, int argc, char** argv) {
 void check_flag_combination(const Config& c, const Flags& f, bool is_mesh) {
   // Conflicts are checked here rather than with CLI11's excludes/needs, which would clutter
   // every line of --help.
-  if (f.naca->count() > 0 && f.dat->count() > 0) throw UsageError("--naca and --dat exclude each other");
+  if (f.naca->count() > 0 && f.dat->count() > 0)
+    throw UsageError("--naca and --dat exclude each other");
   for (auto* o : f.wing)
-    if (is_mesh && o->count() > 0) throw UsageError(o->get_name() + " is a wing flag: not allowed with --mesh");
+    if (is_mesh && o->count() > 0)
+      throw UsageError(o->get_name() + " is a wing flag: not allowed with --mesh");
   for (auto* o : f.mesh_only)
     if (!is_mesh && o->count() > 0) throw UsageError(o->get_name() + " needs --mesh");
   if (is_mesh && c.mesh.empty()) throw UsageError("--mesh: empty file name");

@@ -109,19 +109,14 @@ TEST(Influence, FarFieldApproximationIsAccurateBeyondRatio) {
     bool symmetric;  ///< centrally symmetric: no octupole
   };
   const double h = std::sqrt(0.75);
+  const Vector3 o(0, 0, 0), x1(1, 0, 0);
   const Shape shapes[] = {
       {"skewed quadrilateral", skew_quad(), false},
-      {"square", tilted({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(1, 1, 0), Vector3(0, 1, 0)}, 4),
-       true},
-      {"5:1 rectangle",
-       tilted({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(1, 0.2, 0), Vector3(0, 0.2, 0)}, 4), true},
-      {"parallelogram",
-       tilted({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(1.4, 0.5, 0), Vector3(0.4, 0.5, 0)}, 4),
-       true},
-      {"equilateral triangle",
-       tilted({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(0.5, h, 0), Vector3(0, 0, 0)}, 3), false},
-      {"scalene triangle",
-       tilted({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(0.3, 0.8, 0), Vector3(0, 0, 0)}, 3), false},
+      {"square", tilted({o, x1, Vector3(1, 1, 0), Vector3(0, 1, 0)}, 4), true},
+      {"5:1 rectangle", tilted({o, x1, Vector3(1, 0.2, 0), Vector3(0, 0.2, 0)}, 4), true},
+      {"parallelogram", tilted({o, x1, Vector3(1.4, 0.5, 0), Vector3(0.4, 0.5, 0)}, 4), true},
+      {"equilateral triangle", tilted({o, x1, Vector3(0.5, h, 0), o}, 3), false},
+      {"scalene triangle", tilted({o, x1, Vector3(0.3, 0.8, 0), o}, 3), false},
   };
   const int n = 500;  // directions, on a Fibonacci sphere
   for (const Shape& shape : shapes) {
@@ -140,7 +135,8 @@ TEST(Influence, FarFieldApproximationIsAccurateBeyondRatio) {
         const double exact_s = source_potential(p, x, 0.0), far_s = source_potential(p, x, ratio);
         const double scale_d = p.area / (4 * kPi * r * r);
         ASSERT_NE(exact_s, far_s) << shape.name;  // the far-field branch was taken
-        EXPECT_NEAR(far_d, exact_d, tol * scale_d) << shape.name << " ratio " << ratio << " dir " << i;
+        EXPECT_NEAR(far_d, exact_d, tol * scale_d)
+            << shape.name << " ratio " << ratio << " dir " << i;
         EXPECT_NEAR(far_s, exact_s, tol * std::abs(exact_s))
             << shape.name << " ratio " << ratio << " dir " << i;
         worst_potential = std::max({worst_potential, std::abs(far_d - exact_d) / scale_d,
