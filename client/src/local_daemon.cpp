@@ -53,6 +53,49 @@ std::string tail(const std::string& text, std::size_t n = 4000) {
   return text.size() <= n ? text : "..." + text.substr(text.size() - n);
 }
 
+/// A failed call that cannot be acted on (cleaning up a temporary file, killing a child in a
+/// destructor): reported on stderr, not thrown.
+void report(const std::string& what) {
+  std::fprintf(stderr, "vortexd::client::LocalDaemon: %s: %s\n", what.c_str(), std::strerror(errno));
+}
+
+/// Removes a file of the temporary directory; one that is not there is fine.
+void remove_file(const std::string& path) {
+  if (std::remove(path.c_str()) != 0 && errno != ENOENT) report("remove(" + path + ")");
+}
+
+void remove_dir(const std::string& path) {
+  if (!path.empty() && ::rmdir(path.c_str()) != 0 && errno != ENOENT) report("rmdir(" + path + ")");
+}
+
+/// In the child between fork() and exec(): async-signal-safe only. Writes why and exits 126.
+template <std::size_t N>
+[[noreturn]] void child_failed(const char (&message)[N]) {
+  [[maybe_unused]] const auto n = ::write(2, message, N - 1);
+  ::_exit(126);
+}
+
+/// The child's side of the fork: stdin /dev/null, stdout and stderr to the log (or stderr),
+/// PR_SET_PDEATHSIG, exec. Every call is checked; a failure exits 126 (127: exec failed).
+[[noreturn]] void exec_child(char* const* argv, const char* log_file, pid_t parent, bool log_to_stderr) {
+  if (::prctl(PR_SET_PDEATHSIG, SIGKILL) != 0) child_failed("LocalDaemon: prctl(PR_SET_PDEATHSIG) failed\n");
+  if (::getppid() != parent) ::_exit(126);  // the parent died before prctl
+  const int null_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  if (null_fd < 0 || ::dup2(null_fd, 0) < 0) child_failed("LocalDaemon: open(/dev/null) or dup2 failed\n");
+  if (log_to_stderr) {
+    // the daemon's stdout must not mix with the parent's (it may be data)
+    if (::dup2(2, 1) < 0) child_failed("LocalDaemon: dup2(2, 1) failed\n");
+  } else {
+    const int log_fd = ::open(log_file, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (log_fd < 0) child_failed("LocalDaemon: open(log file) failed\n");
+    if (::dup2(log_fd, 1) < 0 || ::dup2(log_fd, 2) < 0) child_failed("LocalDaemon: dup2(log) failed\n");
+  }
+  ::execvp(argv[0], argv);
+  static const char msg[] = "LocalDaemon: execvp failed\n";
+  [[maybe_unused]] const auto n = ::write(2, msg, sizeof msg - 1);
+  ::_exit(127);
+}
+
 gpr_timespec deadline_in(std::chrono::milliseconds timeout) {
   return gpr_time_add(gpr_now(GPR_CLOCK_MONOTONIC),
                       gpr_time_from_millis(static_cast<int64_t>(timeout.count()), GPR_TIMESPAN));
@@ -65,7 +108,8 @@ LocalDaemon::LocalDaemon(std::string binary, std::vector<std::string> extra_args
   // An idle client channel reads the server's GOAWAY only when gRPC's backup poller runs, every
   // 5 s by default: each graceful shutdown would then take 5 s. Read when gRPC initialises (the
   // first channel), so set before any; an explicit setting in the environment wins.
-  ::setenv("GRPC_CLIENT_CHANNEL_BACKUP_POLL_INTERVAL_MS", "50", /*overwrite=*/0);
+  if (::setenv("GRPC_CLIENT_CHANNEL_BACKUP_POLL_INTERVAL_MS", "50", /*overwrite=*/0) != 0)
+    throw std::runtime_error(std::string("setenv: ") + std::strerror(errno));
   char tmpl[] = "/tmp/vortexd-daemon-XXXXXX";
   if (!::mkdtemp(tmpl)) throw std::runtime_error(std::string("mkdtemp: ") + std::strerror(errno));
   dir_ = tmpl;
@@ -83,23 +127,7 @@ LocalDaemon::LocalDaemon(std::string binary, std::vector<std::string> extra_args
 
   pid_ = ::fork();
   if (pid_ < 0) throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
-  if (pid_ == 0) {
-    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-    if (::getppid() != parent) ::_exit(126);  // the parent died before prctl
-    const int null_fd = ::open("/dev/null", O_RDONLY);
-    if (null_fd >= 0) ::dup2(null_fd, 0);
-    const int log_fd = log_to_stderr ? -1 : ::open(log_file_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (log_fd >= 0) {
-      ::dup2(log_fd, 1);
-      ::dup2(log_fd, 2);
-    } else if (log_to_stderr) {
-      ::dup2(2, 1);  // the daemon's stdout must not mix with the parent's (it may be data)
-    }
-    ::execvp(argv[0], argv.data());
-    static const char msg[] = "LocalDaemon: execvp failed\n";
-    [[maybe_unused]] const auto n = ::write(2, msg, sizeof msg - 1);
-    ::_exit(127);
-  }
+  if (pid_ == 0) exec_child(argv.data(), log_file_.c_str(), parent, log_to_stderr);
 
   try {
     // 1. The port file (bounded, 20 s); read it until two reads 10 ms apart agree, so that a
@@ -133,9 +161,9 @@ LocalDaemon::LocalDaemon(std::string binary, std::vector<std::string> extra_args
     kill_and_reap();
     const std::string message =
         std::string("LocalDaemon(") + binary + "): " + e.what() + "\n--- log ---\n" + tail(log());
-    std::remove(port_file_.c_str());
-    std::remove(log_file_.c_str());
-    ::rmdir(dir_.c_str());
+    remove_file(port_file_);
+    remove_file(log_file_);
+    remove_dir(dir_);
     throw std::runtime_error(message);
   }
 }
@@ -143,9 +171,9 @@ LocalDaemon::LocalDaemon(std::string binary, std::vector<std::string> extra_args
 LocalDaemon::~LocalDaemon() {
   stop();
   channel_.reset();
-  std::remove(port_file_.c_str());
-  std::remove(log_file_.c_str());
-  ::rmdir(dir_.c_str());
+  remove_file(port_file_);
+  remove_file(log_file_);
+  remove_dir(dir_);
 }
 
 bool LocalDaemon::reap(bool block) {
@@ -171,14 +199,21 @@ bool LocalDaemon::running() { return pid_ > 0 && !reap(false); }
 
 void LocalDaemon::kill_and_reap() {
   if (pid_ <= 0 || reap(false)) return;
-  ::kill(pid_, SIGKILL);
+  // Our own unreaped child can always be signalled; should kill fail anyway, waiting would hang.
+  if (::kill(pid_, SIGKILL) != 0) {
+    report("kill(" + std::to_string(pid_) + ", SIGKILL)");
+    return;
+  }
   reap(true);
 }
 
 int LocalDaemon::stop(std::chrono::milliseconds timeout) {
   if (pid_ <= 0) return exit_status_;
   if (reap(false)) return exit_status_;
-  ::kill(pid_, SIGTERM);
+  if (::kill(pid_, SIGTERM) != 0) {
+    report("kill(" + std::to_string(pid_) + ", SIGTERM)");
+    timeout = std::chrono::milliseconds(0);  // straight to SIGKILL
+  }
   const auto deadline = Clock::now() + timeout;
   while (Clock::now() < deadline) {
     if (reap(false)) return exit_status_;

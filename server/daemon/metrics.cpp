@@ -14,9 +14,22 @@
 #include <cstring>
 #include <stdexcept>
 
+#include <spdlog/spdlog.h>
+
 namespace vortexd::daemon {
 
 namespace {
+
+/// "<function>: <strerror(errno)>", for the message of a failed POSIX call.
+std::string failed(const char* function) { return std::string(function) + ": " + std::strerror(errno); }
+
+/// A failed POSIX call that cannot be acted on (closing a socket): logged, not thrown.
+void report(const char* function) { spdlog::warn("event=metrics_socket_error error=\"{}\"", failed(function)); }
+
+/// close(2), checked (a failure is reported: the descriptor is gone either way).
+void close_checked(int fd) {
+  if (close(fd) != 0) report("close");
+}
 
 std::string escape_label(const std::string& s) {
   std::string out;
@@ -143,21 +156,30 @@ MetricsServer::MetricsServer(const std::string& address, const Metrics& metrics)
   std::string error = "no address";
   for (addrinfo* a = found; a && fd_ < 0; a = a->ai_next) {
     const int fd = socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC, a->ai_protocol);
-    if (fd < 0) continue;
-    const int one = 1;
-    setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-    if (bind(fd, a->ai_addr, a->ai_addrlen) == 0 && listen(fd, 16) == 0) {
-      fd_ = fd;
-    } else {
-      error = std::strerror(errno);
-      close(fd);
+    if (fd < 0) {
+      error = failed("socket");
+      continue;
     }
+    const int one = 1;
+    if (setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one) != 0)
+      error = failed("setsockopt(SO_REUSEADDR)");
+    else if (bind(fd, a->ai_addr, a->ai_addrlen) != 0)
+      error = failed("bind");
+    else if (listen(fd, 16) != 0)
+      error = failed("listen");
+    else
+      fd_ = fd;
+    if (fd_ != fd) close_checked(fd);
   }
   freeaddrinfo(found);
   if (fd_ < 0) throw std::runtime_error("cannot listen on metrics address '" + address + "': " + error);
   sockaddr_storage bound{};
   socklen_t length = sizeof bound;
-  getsockname(fd_, reinterpret_cast<sockaddr*>(&bound), &length);
+  if (getsockname(fd_, reinterpret_cast<sockaddr*>(&bound), &length) != 0) {
+    error = failed("getsockname");
+    close_checked(fd_);
+    throw std::runtime_error("metrics address '" + address + "': " + error);
+  }
   port_ = bound.ss_family == AF_INET6 ? ntohs(reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port)
                                       : ntohs(reinterpret_cast<sockaddr_in*>(&bound)->sin_port);
   thread_ = std::thread([this] { serve(); });
@@ -165,9 +187,9 @@ MetricsServer::MetricsServer(const std::string& address, const Metrics& metrics)
 
 MetricsServer::~MetricsServer() {
   stopping_ = true;
-  shutdown(fd_, SHUT_RDWR);  // ends a blocking accept()
+  if (shutdown(fd_, SHUT_RDWR) != 0) report("shutdown");  // ends a blocking accept()
   if (thread_.joinable()) thread_.join();
-  close(fd_);
+  close_checked(fd_);
 }
 
 void MetricsServer::serve() {
@@ -181,14 +203,21 @@ void MetricsServer::serve() {
       continue;
     }
     answer(fd);
-    close(fd);
+    close_checked(fd);
   }
 }
 
 void MetricsServer::answer(int fd) const {
   timeval timeout{2, 0};
-  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
-  setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &timeout, sizeof timeout);
+  // Without the timeouts a client that sends nothing would hold the (only) serving thread.
+  if (setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout) != 0) {
+    report("setsockopt(SO_RCVTIMEO)");
+    return;
+  }
+  if (setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &timeout, sizeof timeout) != 0) {
+    report("setsockopt(SO_SNDTIMEO)");
+    return;
+  }
   std::string request;
   char buf[2048];
   while (request.find("\r\n\r\n") == std::string::npos && request.find("\n\n") == std::string::npos &&

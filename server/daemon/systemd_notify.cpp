@@ -51,9 +51,9 @@ bool SystemdNotifier::notify(const std::string& state) const noexcept {
   const ssize_t sent = sendto(fd, state.data(), state.size(), MSG_NOSIGNAL | MSG_DONTWAIT,
                               reinterpret_cast<const sockaddr*>(&address), length);
   const int saved = errno;
-  close(fd);
-  errno = saved;
-  return sent == static_cast<ssize_t>(state.size());
+  const bool closed = close(fd) == 0;
+  if (closed) errno = saved;  // else errno says why close failed
+  return sent == static_cast<ssize_t>(state.size()) && closed;
 }
 
 }  // namespace vortexd::daemon

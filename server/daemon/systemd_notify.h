@@ -6,8 +6,9 @@
 //   with '/' is a filesystem unix socket, one starting with '@' an abstract-namespace socket (the
 //   '@' becomes a leading NUL byte); anything else is ignored (logged by the caller, no error).
 // - notify(state) sends `state` (newline-separated VAR=value assignments, e.g. "READY=1") as one
-//   datagram on an AF_UNIX SOCK_DGRAM socket; returns true when the whole datagram was sent. Never
-//   throws, never blocks (MSG_DONTWAIT), safe to call from any thread.
+//   datagram on an AF_UNIX SOCK_DGRAM socket; returns true when the whole datagram was sent and
+//   the socket closed (every call's return code is checked; on false, errno says which failed).
+//   Never throws, never blocks (MSG_DONTWAIT), safe to call from any thread.
 // - The environment is left as is (unlike sd_notify(unset_environment = 1)): child processes are
 //   not started by the daemon.
 // - watchdog_interval() is WATCHDOG_USEC as a duration when it is set, positive and (when

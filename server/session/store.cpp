@@ -12,6 +12,7 @@
 #include <functional>
 #include <stdexcept>
 
+#include <spdlog/spdlog.h>
 #include <sqlite3.h>
 
 #include "vortexd/session/session.h"
@@ -41,39 +42,65 @@ CREATE TABLE IF NOT EXISTS checkpoints(
 
 }  // namespace
 
+/// A prepared statement whose every SQLite call is checked: a failing call throws through
+/// Store::fail() with a message naming the SQLite function and the statement, e.g.
+/// "store: sqlite3_step (update session): database or disk is full (...)".
 struct Store::Statement {
+  Store& store;
+  const char* name;  ///< what the statement does, for messages
   sqlite3_stmt* stmt = nullptr;
-  Statement(Store& store, const char* sql) {
+
+  Statement(Store& s, const char* what, const char* sql) : store(s), name(what) {
     const int rc = sqlite3_prepare_v3(store.db_, sql, -1, SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
-    if (rc != SQLITE_OK) store.fail("prepare", rc);
+    if (rc != SQLITE_OK) store.fail("sqlite3_prepare_v3", name, rc);
   }
+  /// sqlite3_finalize answers the error of the last step, which step() has already thrown.
   ~Statement() { sqlite3_finalize(stmt); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
   Statement& text(int i, const std::string& s) {
-    sqlite3_bind_text(stmt, i, s.data(), static_cast<int>(s.size()), SQLITE_STATIC);
-    return *this;
+    return checked("sqlite3_bind_text", sqlite3_bind_text(stmt, i, s.data(), static_cast<int>(s.size()), SQLITE_STATIC));
   }
   Statement& blob(int i, const std::string& s) {
-    sqlite3_bind_blob64(stmt, i, s.data(), s.size(), SQLITE_STATIC);
-    return *this;
+    return checked("sqlite3_bind_blob64", sqlite3_bind_blob64(stmt, i, s.data(), s.size(), SQLITE_STATIC));
   }
-  Statement& integer(int i, std::int64_t v) {
-    sqlite3_bind_int64(stmt, i, v);
-    return *this;
+  Statement& integer(int i, std::int64_t v) { return checked("sqlite3_bind_int64", sqlite3_bind_int64(stmt, i, v)); }
+  Statement& null(int i) { return checked("sqlite3_bind_null", sqlite3_bind_null(stmt, i)); }
+
+  /// sqlite3_step: true for a row, false when done. Any other code resets the statement (so no
+  /// pointer into a caller's string survives) and throws.
+  bool step() {
+    const int rc = sqlite3_step(stmt);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    sqlite3_reset(stmt);  // answers rc again
+    sqlite3_clear_bindings(stmt);
+    store.fail("sqlite3_step", name, rc);
   }
+  /// The blob or text of column i of the current row ("" for NULL and empty values).
   std::string column(int i) const {
     const void* p = sqlite3_column_blob(stmt, i);
     const int n = sqlite3_column_bytes(stmt, i);
+    if (!p && sqlite3_errcode(store.db_) == SQLITE_NOMEM) store.fail("sqlite3_column_blob", name, SQLITE_NOMEM);
     return p ? std::string(static_cast<const char*>(p), static_cast<std::size_t>(n)) : std::string();
   }
-  /// Resets the statement and its bindings (so no pointer into a caller's string survives).
+  std::int64_t column_integer(int i) const { return sqlite3_column_int64(stmt, i); }
+  /// Resets the statement and its bindings after a completed use (checked).
   void reset() {
-    sqlite3_reset(stmt);
-    sqlite3_clear_bindings(stmt);
+    checked("sqlite3_reset", sqlite3_reset(stmt));
+    checked("sqlite3_clear_bindings", sqlite3_clear_bindings(stmt));
+  }
+
+ private:
+  Statement& checked(const char* function, int rc) {
+    if (rc != SQLITE_OK) store.fail(function, name, rc);
+    return *this;
   }
 };
 
-void Store::fail(const char* what, int rc) {
-  const std::string message = std::string("store: ") + what + ": " + sqlite3_errstr(rc) +
+void Store::fail(const char* function, const char* what, int rc) {
+  const std::string message = std::string("store: ") + function + " (" + what + "): " + sqlite3_errstr(rc) +
                               (db_ ? std::string(" (") + sqlite3_errmsg(db_) + ")" : std::string());
   const int primary = rc & 0xff;
   if (primary == SQLITE_FULL) throw SessionError(Code::kResourceExhausted, message);
@@ -88,57 +115,69 @@ void Store::exec(const char* sql) {
   if (rc != SQLITE_OK) {
     const std::string message = error ? error : sqlite3_errstr(rc);
     sqlite3_free(error);
-    throw std::runtime_error("store " + path_ + ": " + message);
+    throw std::runtime_error("store " + path_ + ": sqlite3_exec (" + sql + "): " + message);
   }
+}
+
+void Store::lock(const std::string& directory) {
+  const std::string lock = directory + "/LOCK";
+  lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  if (lock_fd_ < 0) throw std::runtime_error("data directory lock " + lock + ": open: " + std::strerror(errno));
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int e = errno;
+    close_lock();
+    throw std::runtime_error("data directory " + directory + " is in use by another process (" +
+                             lock + ": flock: " + std::strerror(e) + ")");
+  }
+}
+
+void Store::open_database(Sync sync) {
+  const int rc = sqlite3_open_v2(path_.c_str(), &db_,
+                                 SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr);
+  if (rc != SQLITE_OK)
+    throw std::runtime_error("store " + path_ + ": sqlite3_open_v2: " + (db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc)));
+  if (const int e = sqlite3_extended_result_codes(db_, 1); e != SQLITE_OK)
+    throw std::runtime_error("store " + path_ + ": sqlite3_extended_result_codes: " + sqlite3_errstr(e));
+  exec("PRAGMA journal_mode = WAL");
+  exec(sync == Sync::kFull ? "PRAGMA synchronous = FULL" : "PRAGMA synchronous = NORMAL");
+  exec("PRAGMA foreign_keys = OFF");
+  exec(kSchema);
+  // The schema version: written once, checked on every open.
+  exec(("INSERT OR IGNORE INTO meta(key, value) VALUES('schema', '" + std::to_string(kSchemaVersion) + "')").c_str());
+  Statement version(*this, "read the schema version", "SELECT value FROM meta WHERE key = 'schema'");
+  const std::string found = version.step() ? version.column(0) : std::string("(none)");
+  version.reset();
+  if (found != std::to_string(kSchemaVersion))
+    throw std::runtime_error("store " + path_ + ": schema version " + found + ", this daemon reads " +
+                             std::to_string(kSchemaVersion));
 }
 
 Store::Store(const std::string& directory, Sync sync) {
   std::error_code ec;
   std::filesystem::create_directories(directory, ec);
   if (ec) throw std::runtime_error("data directory " + directory + ": " + ec.message());
-  const std::string lock = directory + "/LOCK";
-  lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
-  if (lock_fd_ < 0) throw std::runtime_error("data directory lock " + lock + ": " + std::strerror(errno));
-  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
-    const int e = errno;
-    ::close(lock_fd_);
-    throw std::runtime_error("data directory " + directory + " is in use by another process (" +
-                             lock + ": " + std::strerror(e) + ")");
-  }
+  lock(directory);
   path_ = directory + "/sessions.db";
   try {
-    const int rc = sqlite3_open_v2(path_.c_str(), &db_,
-                                   SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
-                                   nullptr);
-    if (rc != SQLITE_OK)
-      throw std::runtime_error("store " + path_ + ": " + (db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc)));
-    sqlite3_extended_result_codes(db_, 1);
-    exec("PRAGMA journal_mode = WAL");
-    exec(sync == Sync::kFull ? "PRAGMA synchronous = FULL" : "PRAGMA synchronous = NORMAL");
-    exec("PRAGMA foreign_keys = OFF");
-    exec(kSchema);
-    // The schema version: written once, checked on every open.
-    exec(("INSERT OR IGNORE INTO meta(key, value) VALUES('schema', '" + std::to_string(kSchemaVersion) + "')")
-             .c_str());
-    {
-      Statement version(*this, "SELECT value FROM meta WHERE key = 'schema'");
-      if (sqlite3_step(version.stmt) != SQLITE_ROW || version.column(0) != std::to_string(kSchemaVersion))
-        throw std::runtime_error("store " + path_ + ": schema version " + version.column(0) +
-                                 ", this daemon reads " + std::to_string(kSchemaVersion));
-    }
+    open_database(sync);
     create_ = std::make_unique<Statement>(
-        *this, "INSERT INTO sessions(id, owner, recipe, now, info, checkpoint_counter) VALUES(?, ?, ?, ?, ?, 0)");
+        *this, "create session",
+        "INSERT INTO sessions(id, owner, recipe, now, info, checkpoint_counter) VALUES(?, ?, ?, ?, ?, 0)");
     update_ = std::make_unique<Statement>(
-        *this, "UPDATE sessions SET now = coalesce(?2, now), info = ?3, checkpoint_counter = ?4 WHERE id = ?1");
+        *this, "update session",
+        "UPDATE sessions SET now = coalesce(?2, now), info = ?3, checkpoint_counter = ?4 WHERE id = ?1");
     add_cp_ = std::make_unique<Statement>(
-        *this, "INSERT OR REPLACE INTO checkpoints(session_id, checkpoint_id, seq, snapshot) VALUES(?, ?, ?, ?)");
-    drop_cp_ = std::make_unique<Statement>(*this, "DELETE FROM checkpoints WHERE session_id = ? AND checkpoint_id = ?");
-    remove_s_ = std::make_unique<Statement>(*this, "DELETE FROM sessions WHERE id = ?");
-    remove_c_ = std::make_unique<Statement>(*this, "DELETE FROM checkpoints WHERE session_id = ?");
-    index_ = std::make_unique<Statement>(*this, "SELECT id, owner, info FROM sessions ORDER BY id");
-    load_s_ = std::make_unique<Statement>(*this, "SELECT recipe, now, checkpoint_counter FROM sessions WHERE id = ?");
+        *this, "add checkpoint",
+        "INSERT OR REPLACE INTO checkpoints(session_id, checkpoint_id, seq, snapshot) VALUES(?, ?, ?, ?)");
+    drop_cp_ = std::make_unique<Statement>(*this, "drop checkpoint",
+                                           "DELETE FROM checkpoints WHERE session_id = ? AND checkpoint_id = ?");
+    remove_s_ = std::make_unique<Statement>(*this, "remove session", "DELETE FROM sessions WHERE id = ?");
+    remove_c_ = std::make_unique<Statement>(*this, "remove checkpoints", "DELETE FROM checkpoints WHERE session_id = ?");
+    index_ = std::make_unique<Statement>(*this, "read the index", "SELECT id, owner, info FROM sessions ORDER BY id");
+    load_s_ = std::make_unique<Statement>(*this, "load session",
+                                          "SELECT recipe, now, checkpoint_counter FROM sessions WHERE id = ?");
     load_c_ = std::make_unique<Statement>(
-        *this, "SELECT checkpoint_id, snapshot FROM checkpoints WHERE session_id = ? ORDER BY seq");
+        *this, "load checkpoints", "SELECT checkpoint_id, snapshot FROM checkpoints WHERE session_id = ? ORDER BY seq");
   } catch (const SessionError& e) {
     close();
     throw std::runtime_error(e.what());
@@ -150,7 +189,7 @@ Store::Store(const std::string& directory, Sync sync) {
 
 Store::~Store() { close(); }
 
-void Store::close() {
+void Store::close() noexcept {
   create_.reset();
   update_.reset();
   add_cp_.reset();
@@ -160,9 +199,19 @@ void Store::close() {
   index_.reset();
   load_s_.reset();
   load_c_.reset();
-  if (db_) sqlite3_close_v2(db_);  // a clean close checkpoints the WAL into the database
+  if (db_) {
+    // A clean close checkpoints the WAL into the database; a failure leaves the WAL, which the
+    // next open replays, so it is reported and not thrown (this runs in the destructor).
+    if (const int rc = sqlite3_close_v2(db_); rc != SQLITE_OK)
+      spdlog::warn("event=store_close_failed path={} error=\"sqlite3_close_v2: {}\"", path_, sqlite3_errstr(rc));
+  }
   db_ = nullptr;
-  if (lock_fd_ >= 0) ::close(lock_fd_);
+  close_lock();
+}
+
+void Store::close_lock() noexcept {
+  if (lock_fd_ >= 0 && ::close(lock_fd_) != 0)
+    spdlog::warn("event=store_close_failed path={} error=\"close(LOCK): {}\"", path_, std::strerror(errno));
   lock_fd_ = -1;
 }
 
@@ -171,21 +220,30 @@ namespace {
 /// BEGIN IMMEDIATE ... COMMIT, rolled back unless commit() was reached.
 class Transaction {
  public:
-  Transaction(sqlite3* db, const std::function<void(const char*, int)>& fail) : db_(db) {
+  using Fail = std::function<void(const char*, const char*, int)>;
+  Transaction(sqlite3* db, const char* what, const Fail& fail) : db_(db), what_(what) {
     const int rc = sqlite3_exec(db_, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr);
-    if (rc != SQLITE_OK) fail("begin", rc);
+    if (rc != SQLITE_OK) fail("sqlite3_exec(BEGIN IMMEDIATE)", what_, rc);
   }
-  void commit(const std::function<void(const char*, int)>& fail) {
+  void commit(const Fail& fail) {
     const int rc = sqlite3_exec(db_, "COMMIT", nullptr, nullptr, nullptr);
-    if (rc != SQLITE_OK) fail("commit", rc);
+    if (rc != SQLITE_OK) fail("sqlite3_exec(COMMIT)", what_, rc);
     done_ = true;
   }
+  /// A failed ROLLBACK is reported, not thrown (this runs while an exception may be in flight):
+  /// SQLite then rolls the transaction back itself when the connection next writes or closes.
   ~Transaction() {
-    if (!done_) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    if (done_) return;
+    if (const int rc = sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr); rc != SQLITE_OK)
+      spdlog::warn("event=store_rollback_failed what=\"{}\" error=\"sqlite3_exec(ROLLBACK): {}\"", what_,
+                   sqlite3_errstr(rc));
   }
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
 
  private:
   sqlite3* db_;
+  const char* what_;
   bool done_ = false;
 };
 
@@ -194,42 +252,39 @@ class Transaction {
 void Store::create(const std::string& id, const std::string& owner, const std::string& recipe,
                    const std::string& now, const std::string& info) {
   const std::lock_guard lock(mutex_);
-  auto f = [this](const char* what, int rc) { fail(what, rc); };
-  Transaction t(db_, f);
+  auto f = [this](const char* function, const char* what, int rc) { fail(function, what, rc); };
+  Transaction t(db_, "create session", f);
   create_->text(1, id).text(2, owner).blob(3, recipe).blob(4, now).blob(5, info);
-  const int rc = sqlite3_step(create_->stmt);
+  create_->step();
   create_->reset();
-  if (rc != SQLITE_DONE) fail("create session", rc);
   t.commit(f);
 }
 
 bool Store::commit(const std::string& id, const Change& change) {
   const std::lock_guard lock(mutex_);
-  auto f = [this](const char* what, int rc) { fail(what, rc); };
-  Transaction t(db_, f);
+  auto f = [this](const char* function, const char* what, int rc) { fail(function, what, rc); };
+  Transaction t(db_, "update session", f);
   update_->text(1, id);
   if (change.now)
     update_->blob(2, *change.now);
   else
-    sqlite3_bind_null(update_->stmt, 2);
+    update_->null(2);
   update_->blob(3, change.info).integer(4, static_cast<std::int64_t>(change.checkpoint_counter));
-  int rc = sqlite3_step(update_->stmt);
+  update_->step();
   update_->reset();
-  if (rc != SQLITE_DONE) fail("update session", rc);
   if (sqlite3_changes(db_) == 0) return false;  // closed meanwhile: roll back (nothing written)
   if (change.add_checkpoint) {
-    add_cp_->text(1, id).text(2, change.add_checkpoint_id)
+    add_cp_->text(1, id)
+        .text(2, change.add_checkpoint_id)
         .integer(3, static_cast<std::int64_t>(change.checkpoint_counter))
         .blob(4, *change.add_checkpoint);
-    rc = sqlite3_step(add_cp_->stmt);
+    add_cp_->step();
     add_cp_->reset();
-    if (rc != SQLITE_DONE) fail("add checkpoint", rc);
   }
   for (const auto& cp : change.drop_checkpoints) {
     drop_cp_->text(1, id).text(2, cp);
-    rc = sqlite3_step(drop_cp_->stmt);
+    drop_cp_->step();
     drop_cp_->reset();
-    if (rc != SQLITE_DONE) fail("drop checkpoint", rc);
   }
   t.commit(f);
   return true;
@@ -237,13 +292,12 @@ bool Store::commit(const std::string& id, const Change& change) {
 
 void Store::remove(const std::string& id) {
   const std::lock_guard lock(mutex_);
-  auto f = [this](const char* what, int rc) { fail(what, rc); };
-  Transaction t(db_, f);
+  auto f = [this](const char* function, const char* what, int rc) { fail(function, what, rc); };
+  Transaction t(db_, "remove session", f);
   for (Statement* s : {remove_c_.get(), remove_s_.get()}) {
     s->text(1, id);
-    const int rc = sqlite3_step(s->stmt);
+    s->step();
     s->reset();
-    if (rc != SQLITE_DONE) fail("remove session", rc);
   }
   t.commit(f);
 }
@@ -251,11 +305,8 @@ void Store::remove(const std::string& id) {
 std::vector<Store::IndexRow> Store::index() {
   const std::lock_guard lock(mutex_);
   std::vector<IndexRow> out;
-  int rc;
-  while ((rc = sqlite3_step(index_->stmt)) == SQLITE_ROW)
-    out.push_back({index_->column(0), index_->column(1), index_->column(2)});
+  while (index_->step()) out.push_back({index_->column(0), index_->column(1), index_->column(2)});
   index_->reset();
-  if (rc != SQLITE_DONE) fail("read the index", rc);
   return out;
 }
 
@@ -263,20 +314,17 @@ Store::Loaded Store::load(const std::string& id) {
   const std::lock_guard lock(mutex_);
   Loaded out;
   load_s_->text(1, id);
-  int rc = sqlite3_step(load_s_->stmt);
-  if (rc == SQLITE_ROW) {
+  const bool found = load_s_->step();
+  if (found) {
     out.recipe = load_s_->column(0);
     out.now = load_s_->column(1);
-    out.checkpoint_counter = static_cast<std::uint64_t>(sqlite3_column_int64(load_s_->stmt, 2));
+    out.checkpoint_counter = static_cast<std::uint64_t>(load_s_->column_integer(2));
   }
   load_s_->reset();
-  if (rc == SQLITE_DONE) throw SessionError(Code::kDataLoss, "store: session '" + id + "' is missing");
-  if (rc != SQLITE_ROW) fail("load session", rc);
+  if (!found) throw SessionError(Code::kDataLoss, "store: session '" + id + "' is missing");
   load_c_->text(1, id);
-  while ((rc = sqlite3_step(load_c_->stmt)) == SQLITE_ROW)
-    out.checkpoints.emplace_back(load_c_->column(0), load_c_->column(1));
+  while (load_c_->step()) out.checkpoints.emplace_back(load_c_->column(0), load_c_->column(1));
   load_c_->reset();
-  if (rc != SQLITE_DONE) fail("load checkpoints", rc);
   return out;
 }
 

@@ -17,6 +17,10 @@
 // - The first LocalDaemon sets GRPC_CLIENT_CHANNEL_BACKUP_POLL_INTERVAL_MS=50 in the process
 //   environment (unless already set): an idle client channel otherwise notices the server's
 //   shutdown only at its next backup poll, 5 s later, and every stop() would take 5 s.
+// - Every system call's return code is checked: before the child runs, a failure throws
+//   std::runtime_error naming the call; in the child before exec, it exits 126 with the call's
+//   name on its stderr; in stop() and the destructor (which must not throw) it is reported on
+//   stderr ("vortexd::client::LocalDaemon: kill(...): ...").
 // - Linux only (fork, prctl).
 #pragma once
 

@@ -14,10 +14,14 @@
 //   WAL per commit).
 // - commit() on a session that is no longer stored (closed while a call was in flight) writes
 //   nothing and returns false.
-// - Errors of a write throw SessionError: kResourceExhausted when the disk or database is full,
-//   kInternal otherwise ("store: <what>: <sqlite message>"); the transaction is rolled back, so
-//   the store is as before. load() of a session whose rows are missing or unreadable throws
-//   kDataLoss. Thread-safe (one connection behind a mutex).
+// - Every SQLite call's return code is checked. Errors of a write throw SessionError:
+//   kResourceExhausted when the disk or database is full, kDataLoss for a corrupt database,
+//   kInternal otherwise, with a message naming the SQLite function and the statement
+//   ("store: sqlite3_step (update session): <sqlite message>"); the transaction is rolled back,
+//   so the store is as before. Failures of the constructor are std::runtime_error. A failing
+//   close or rollback in a destructor is logged (spdlog warn), not thrown. load() of a session
+//   whose rows are missing or unreadable throws kDataLoss. Thread-safe (one connection behind a
+//   mutex).
 #pragma once
 
 #include <cstdint>
@@ -75,9 +79,13 @@ class Store {
 
  private:
   struct Statement;
+  void lock(const std::string& directory);
+  void open_database(Sync sync);
   void exec(const char* sql);
-  void close();
-  [[noreturn]] void fail(const char* what, int rc);
+  void close() noexcept;
+  void close_lock() noexcept;
+  /// Throws the SessionError of SQLite code rc: "store: <function> (<what>): <sqlite message>".
+  [[noreturn]] void fail(const char* function, const char* what, int rc);
   std::string path_;
   int lock_fd_ = -1;
   sqlite3* db_ = nullptr;
