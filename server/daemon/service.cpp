@@ -78,6 +78,12 @@ grpc::Status handle(const char* method, const Caller& caller, std::string sessio
   grpc::Status status;
   std::size_t bytes = 0;
   try {
+    spdlog::trace("method={} session={} event=call_started", method,
+                  session_id.empty() ? std::string("-") : token(session_id));
+  } catch (...) {
+    // Logging must never turn an answer into a crash.
+  }
+  try {
     if (caller.auth_error) throw SessionError(Code::kUnauthenticated, *caller.auth_error);
     body(session_id);
     bytes = response.ByteSizeLong();
@@ -289,11 +295,19 @@ grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::StepRequest&
   return handle("Step", c, request.session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
     const auto s = find(c, request.session_id());
     const auto points = to_moment_points(request.moment_points(), "moment_points");
-    const auto start = std::chrono::steady_clock::now();
     const grpc::ServerContext* context = c.context;
+    const StepHook& hook = options_.step_hook;
+    if (hook) hook(StepPoint::kStarted, context);
+    const auto start = std::chrono::steady_clock::now();
     session::CancelCheck cancel;
-    if (context) cancel = [context] { return context->IsCancelled(); };
+    if (context) {
+      cancel = [context, &hook] {
+        if (hook) hook(StepPoint::kCancelCheck, context);
+        return context->IsCancelled();
+      };
+    }
     const session::StepResult result = s->step(request.dt(), request.step_index(), points, cancel);
+    if (hook) hook(StepPoint::kCommitted, context);
     if (options_.metrics) {
       if (result.replayed)
         options_.metrics->record_replay();

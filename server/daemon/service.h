@@ -32,6 +32,10 @@
 // - In-process calls (the fuzz target, tests): invoke(caller, request, &response) runs exactly
 //   the code of the RPC without a grpc::ServerContext (Caller::context null: never cancelled,
 //   no deadline); the RPC methods are invoke(caller_of(context), ...).
+// - Test hook (ServiceOptions::step_hook, empty in the daemon): Step calls it at the points of
+//   vortexd/daemon/step_hook.h, so that a test can hold a Step at a known point.
+// - At trace level every call also logs its start ("method=Step session=s-1 event=call_started"),
+//   before it waits for the session: a process test can see that a call has reached the handler.
 #pragma once
 
 #include <optional>
@@ -39,6 +43,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "vortexd/daemon/step_hook.h"
 #include "vortexd/session/session.h"
 #include "vortexd/v1/vortexd.grpc.pb.h"
 
@@ -62,6 +67,7 @@ struct ServiceOptions {
   std::string replica_id;     ///< "" = no session id prefix; else valid_replica_id()
   Metrics* metrics = nullptr;  ///< not owned; outlives the service
   const TokenTable* tokens = nullptr;  ///< not owned; null = no authentication
+  StepHook step_hook;                  ///< tests only (step_hook.h); empty = none
 };
 
 /// Who is calling, as the service sees it.
