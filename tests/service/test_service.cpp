@@ -1,6 +1,9 @@
-// Integration tests of the vortexd daemon over localhost: every test starts the real binary
-// (daemon_fixture.h) and talks to it through the generated vortexd.v1 stubs; in-process
-// reference results come from panel::Solver directly, built the way the daemon converts the
+// Integration tests of the vortexd daemon over localhost, through the generated vortexd.v1 stubs.
+// Where a process is the point (signals, exit codes, the binary's health service, many client
+// threads against it) a test starts the real binary (daemon_fixture.h); the others start the
+// daemon library in this process (in_process_daemon.h), which is the same code behind the same
+// gRPC port and also takes test hooks (step_hook.h). In-process reference results come from
+// panel::Solver directly, built the way the daemon converts the
 // request (server/daemon/convert.cpp: a NACA section from naca4(code, airfoil_panels) used
 // unchanged, a .dat section re-panelled by resample(parse_dat(...)); reference values from
 // wing_reference(); moment point at the root quarter chord).
@@ -28,6 +31,7 @@
 #include <vector>
 
 #include "daemon_fixture.h"
+#include "in_process_daemon.h"
 #include "kite_wing_request.h"
 #include "vortexd/client/health.h"
 #include "vortexd/panel/airfoil.h"
@@ -47,8 +51,11 @@ namespace {
 
 namespace v1 = vortexd::v1;
 namespace vp = vortexd::panel;
+using vortexd::daemon::DaemonOptions;
+using vortexd::daemon::StepPoint;
 using vortexd::testing::context;
 using vortexd::testing::Daemon;
+using vortexd::testing::InProcessDaemon;
 using vp::Vector3;
 using Stub = v1::Aerodynamics::Stub;
 
@@ -188,7 +195,9 @@ v1::CreateSessionRequest create_request(const v1::BodySpec& body, double density
 
 class Api {
  public:
-  explicit Api(const Daemon& daemon) : stub_(daemon.stub()) {}
+  /// On the channel of a Daemon or an InProcessDaemon.
+  template <class AnyDaemon>
+  explicit Api(const AnyDaemon& daemon) : stub_(daemon.stub()) {}
   Stub& stub() { return *stub_; }
 
   grpc::Status create(const v1::CreateSessionRequest& request, std::string* id,
@@ -362,7 +371,7 @@ void expect_unchanged(const Snapshot& before, const Snapshot& after) {
 // 1. The daemon's loads are the engine's, to the last bit.
 
 TEST(Service, ValidationWingMatchesEngineBitwise) {
-  Daemon daemon(kOneThread);
+  InProcessDaemon daemon;
   Api api(daemon);
   const Vector3 wind = wind_at(30.0, 10.0);
   std::string id;
@@ -395,7 +404,7 @@ TEST(Service, ValidationWingMatchesEngineBitwise) {
 // 2. Checkpoints: save, step, restore, step again.
 
 TEST(Service, SaveStepRestoreStepIsIdentical) {
-  Daemon daemon(kOneThread);
+  InProcessDaemon daemon;
   Api api(daemon);
   std::string id;
   ASSERT_OK(api.create(create_request(wing_message("wing", kSmallWing)), &id));
@@ -451,7 +460,7 @@ TEST(Service, SaveStepRestoreStepIsIdentical) {
 // 3. Interleaved sessions do not disturb each other.
 
 TEST(Service, InterleavedSessionsAreIndependent) {
-  Daemon daemon(kOneThread);
+  InProcessDaemon daemon;
   Api api(daemon);
   const std::array<Vector3, 2> winds = {wind_at(30.0, 10.0), wind_at(18.0, -3.0)};
   std::array<std::string, 2> ids;
@@ -479,7 +488,7 @@ TEST(Service, InterleavedSessionsAreIndependent) {
 // 4. Idempotent retry; wrong index -> ABORTED.
 
 TEST(Service, RetryIsIdempotentAndWrongIndexAborts) {
-  Daemon daemon(kOneThread);
+  InProcessDaemon daemon;
   Api api(daemon);
   std::string id;
   ASSERT_OK(api.create(create_request(wing_message("wing", kSmallWing)), &id));
@@ -540,9 +549,8 @@ TEST(Service, RetryIsIdempotentAndWrongIndexAborts) {
 
 class ServiceErrors : public ::testing::Test {
  protected:
-  void start(std::vector<std::string> args = {}, const v1::BodySpec* body = nullptr) {
-    args.insert(args.end(), kOneThread.begin(), kOneThread.end());
-    daemon_ = std::make_unique<Daemon>(args);
+  void start(DaemonOptions options = InProcessDaemon::options(), const v1::BodySpec* body = nullptr) {
+    daemon_ = std::make_unique<InProcessDaemon>(std::move(options));
     api_ = std::make_unique<Api>(*daemon_);
     v1::BodySpec spec = body ? *body : wing_message("wing", kSmallWing);
     if (!body) {
@@ -591,7 +599,7 @@ class ServiceErrors : public ::testing::Test {
     }
   }
 
-  std::unique_ptr<Daemon> daemon_;
+  std::unique_ptr<InProcessDaemon> daemon_;
   std::unique_ptr<Api> api_;
   std::string subject_, control_, body_name_;
   Snapshot before_;
@@ -728,7 +736,9 @@ TEST_F(ServiceErrors, UnknownSessionIsNotFound) {
 }
 
 TEST_F(ServiceErrors, MaxSessionsIsResourceExhausted) {
-  ASSERT_NO_FATAL_FAILURE(start({"--max-sessions", "2"}));
+  DaemonOptions options = InProcessDaemon::options();
+  options.max_sessions = 2;
+  ASSERT_NO_FATAL_FAILURE(start(options));
   v1::ServerInfoResponse server;
   ASSERT_OK(api_->stub().ServerInfo(context().get(), v1::ServerInfoRequest(), &server));
   EXPECT_EQ(server.max_sessions(), 2u);
@@ -744,7 +754,9 @@ TEST_F(ServiceErrors, MaxSessionsIsResourceExhausted) {
 TEST_F(ServiceErrors, MaxPanelsIsResourceExhausted) {
   // The subject is a 6-panel cube: the wing is the session that does not fit.
   const v1::BodySpec cube = cube_message("cube");
-  ASSERT_NO_FATAL_FAILURE(start({"--max-panels", "100"}, &cube));
+  DaemonOptions options = InProcessDaemon::options();
+  options.max_panels = 100;
+  ASSERT_NO_FATAL_FAILURE(start(options, &cube));
   for (const auto& params : {kSmallWing, kValidationWing}) {
     std::string id;
     const grpc::Status s = api_->create(create_request(wing_message("wing", params)), &id);
@@ -795,58 +807,122 @@ TEST_F(ServiceErrors, RestoreUnknownCheckpointIsNotFound) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// 6. Deadlines: a step that runs out of time leaves a consistent session.
+// 6. Deadlines: a step that runs out of time leaves the session exactly as before when its
+//    deadline passes before the commit, and exactly as after (the retry replays it) when the
+//    deadline passes after the commit, before the answer is sent (service.h, session.h).
+//
+// The daemon runs in process with a Step hook (step_hook.h) that holds the step at a known
+// point until the server's view of the call is cancelled, i.e. its deadline has passed: the test
+// knows which side of the commit the deadline fell on instead of guessing it from timings.
 
-TEST(Service, DeadlineLeavesConsistentState) {
-  Daemon daemon(kOneThread);
+/// Holds a probed Step at `point` (for kCancelCheck: at its `poll`-th cancel check) until the
+/// call's deadline has passed (ServerContext::IsCancelled()); records what the step reached.
+struct DeadlineProbe {
+  StepPoint point = StepPoint::kCommitted;
+  int poll = 2;  ///< the session asks once before the solver starts, so 2 = inside the solver
+  std::atomic<bool> armed{false}, held{false}, committed{false};
+  std::atomic<int> polls{0};
+
+  void arm() {
+    polls = 0;
+    held = committed = false;
+    armed = true;
+  }
+  void operator()(StepPoint at, const grpc::ServerContext* context) {
+    if (!armed || !context) return;
+    if (at == StepPoint::kCommitted) committed = true;
+    if (at == StepPoint::kCancelCheck && ++polls != poll) return;
+    if (at != point) return;
+    held = true;
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    while (!context->IsCancelled() && std::chrono::steady_clock::now() < give_up)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+};
+
+/// A session as seen after every call on it has finished: GetLoads first (it waits for the
+/// session's lock, so for a step given up by its client to end on the server), then the info.
+Snapshot settled_snapshot(Api& api, const std::string& id) {
+  Snapshot s;
+  s.loads_code = api.loads(id, true, true, &s.loads).error_code();
+  EXPECT_OK(api.info(id, &s.info));
+  return s;
+}
+
+/// Steps `id` (at index 1, after one warm-up step) with the probe armed and a deadline, until
+/// the probe held the step at its point (the deadline doubles from 250 ms after an attempt that
+/// ran out of time before it got there: such an attempt must have left the session unchanged).
+/// Returns whether the probed step committed.
+bool run_probed_step(Api& api, const std::string& id, DeadlineProbe& probe, const Snapshot& before) {
+  std::chrono::milliseconds deadline(250);
+  for (int attempt = 0; attempt < 6; ++attempt, deadline *= 2) {
+    probe.arm();
+    v1::StepResponse r;
+    const grpc::Status s = api.step(id, 0.01, 1, &r, deadline);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << text(s);
+    const Snapshot after = settled_snapshot(api, id);
+    probe.armed = false;
+    if (probe.held) return probe.committed;
+    EXPECT_FALSE(probe.committed) << "a step that was not held cannot have outlived its deadline";
+    expect_unchanged(before, after);  // ran out of time before the point: nothing changed
+  }
+  ADD_FAILURE() << "the probed step never reached its point within its deadline";
+  return false;
+}
+
+/// Runs one probe scenario: a session of the validation wing, one warm-up step, the probed step
+/// (index 1), then the index-1 retry and one more step, compared with the engine bitwise.
+void deadline_scenario(DeadlineProbe& probe, bool expect_commit) {
+  DaemonOptions options = InProcessDaemon::options();
+  options.step_hook = [&probe](StepPoint at, const grpc::ServerContext* context) { probe(at, context); };
+  InProcessDaemon daemon(options);
   Api api(daemon);
   const Vector3 wind = wind_at(30.0, 10.0);
   std::string id;
   ASSERT_OK(api.create(create_request(wing_message("wing", kValidationWing)), &id));
   ASSERT_OK(api.set_wind(id, wind));
-
-  v1::StepResponse quick;
-  const grpc::Status s = api.step(id, 0.01, 0, &quick, std::chrono::milliseconds(1));
-  // GetLoads takes the session's lock, so it answers only once a step given up by the client has
-  // finished on the server (ListSessions reports the info of the last completed call at once).
-  v1::GetLoadsResponse after;
-  const grpc::Status g = api.loads(id, false, false, &after);
-  const bool committed = g.ok();
-  v1::SessionInfo info;
-  ASSERT_OK(api.info(id, &info));
-  v1::StepResponse r;
-  if (s.ok()) {
-    EXPECT_TRUE(committed) << text(g);
-    EXPECT_EQ(quick.step_index(), 1u);
-    EXPECT_EQ(info.step_index(), 1u);
-    ASSERT_OK(api.step(id, 0.01, 0, &r));  // the retry answers the stored step
-    EXPECT_TRUE(r.replayed());
-  } else {
-    EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << text(s);
-    // A step that gave up changed nothing. (It may also have committed in the instant between
-    // its last cancel check and the deadline; then the old index is an idempotent retry.)
-    if (!committed) {
-      EXPECT_EQ(g.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << text(g);
-      EXPECT_EQ(info.step_index(), 0u);
-      EXPECT_EQ(info.time_s(), 0.0);
-      EXPECT_EQ(info.wake_panels(), 0u);
-    } else {
-      EXPECT_EQ(info.step_index(), 1u);
-    }
-    ASSERT_OK(api.step(id, 0.01, 0, &r));  // the old index works either way
-    EXPECT_EQ(r.replayed(), committed);
-  }
-  EXPECT_EQ(r.step_index(), 1u);
-  const char* path = s.ok()       ? "completed in time"
-                     : !committed ? "DEADLINE_EXCEEDED, session unchanged"
-                                  : "DEADLINE_EXCEEDED after the commit, retried";
-  RecordProperty("outcome", path);
-  std::printf("[   INFO   ] 1 ms step: %s\n", path);
   Engine engine(wing_body("wing", kValidationWing), wind);
-  expect_bitwise(r.loads(0), engine.step(0.01)[0], "the step after the deadline");
+  v1::StepResponse warm_up;
+  ASSERT_OK(api.step(id, 0.01, 0, &warm_up));
+  expect_bitwise(warm_up.loads(0), engine.step(0.01)[0], "warm-up step");
+  const Snapshot before = settled_snapshot(api, id);
+  ASSERT_EQ(before.info.step_index(), 1u);
+
+  const bool committed = run_probed_step(api, id, probe, before);
+  ASSERT_TRUE(probe.held);
+  ASSERT_EQ(committed, expect_commit);
+  const Snapshot after = settled_snapshot(api, id);
+  const auto want = engine.step(0.01);
+  v1::StepResponse retry;
+  ASSERT_OK(api.step(id, 0.01, 1, &retry));
+  if (expect_commit) {  // exactly as after the step: its state, and the retry replays its answer
+    EXPECT_EQ(after.info.step_index(), 2u);
+    EXPECT_EQ(after.info.time_s(), engine.state.time);
+    ASSERT_EQ(after.loads_code, grpc::StatusCode::OK);
+    expect_bitwise(after.loads.loads(0), want[0], "GetLoads after the committed step");
+    expect_state_bitwise(after.loads, engine.state);
+    EXPECT_TRUE(retry.replayed());
+  } else {  // exactly as before: the same index computes the step afresh
+    expect_unchanged(before, after);
+    EXPECT_FALSE(retry.replayed());
+  }
+  EXPECT_EQ(retry.step_index(), 2u);
+  expect_bitwise(retry.loads(0), want[0], "the step at index 1 after the deadline");
   v1::StepResponse next;
-  ASSERT_OK(api.step(id, 0.01, 1, &next));
+  ASSERT_OK(api.step(id, 0.01, 2, &next));
   expect_bitwise(next.loads(0), engine.step(0.01)[0], "the step after that");
+}
+
+TEST(Service, DeadlineInsideTheSolverLeavesTheSessionUnchanged) {
+  DeadlineProbe probe;
+  probe.point = StepPoint::kCancelCheck;  // the solver's first cancel check
+  deadline_scenario(probe, /*expect_commit=*/false);
+}
+
+TEST(Service, DeadlineAfterTheCommitKeepsTheStepAndTheRetryReplaysIt) {
+  DeadlineProbe probe;
+  probe.point = StepPoint::kCommitted;
+  deadline_scenario(probe, /*expect_commit=*/true);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -870,24 +946,36 @@ TEST(Service, SigtermExitsZero) {
 }
 
 TEST(Service, SigtermFinishesTheCallInFlight) {
-  Daemon daemon(kOneThread);
+  // At trace level the daemon logs "method=Step session=<id> event=call_started" when the Step
+  // reaches its handler; SIGTERM is sent once that line is in the log. The first step of a
+  // 2928-panel wing assembles the influence matrix (about a second on one thread), orders of
+  // magnitude longer than the time from that line to the signal; the log then proves the order:
+  // event=shutdown (the daemon took the signal) comes before the Step's own line (code=OK).
+  Daemon daemon({"--solver-threads", "1", "--log-level", "trace"});
   Api api(daemon);
   std::string id;
   ASSERT_OK(api.create(create_request(wing_message("wing", kBigWing)), &id));
   ASSERT_OK(api.set_wind(id, wind_at(30.0, 10.0)));
-  // The first step of a 2928-panel wing assembles the influence matrix (about a second on one
-  // thread): SIGTERM arrives while it runs.
   grpc::Status in_flight;
   v1::StepResponse r;
   std::thread caller([&] { in_flight = api.step(id, 0.01, 0, &r); });
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::string started = "method=Step session=" + id + " event=call_started";
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (daemon.log().find(started) == std::string::npos && std::chrono::steady_clock::now() < give_up)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
   const int status = daemon.stop();
   caller.join();
+  const std::string log = daemon.log();
+  ASSERT_NE(log.find(started), std::string::npos) << log;
   EXPECT_TRUE(in_flight.ok()) << "the call in flight at SIGTERM: " << text(in_flight);
-  if (in_flight.ok()) {
-    EXPECT_EQ(r.step_index(), 1u);
-  }
-  EXPECT_EQ(status, 0) << daemon.log();
+  EXPECT_EQ(r.step_index(), 1u);
+  EXPECT_EQ(status, 0) << log;
+  const auto shutdown = log.find("event=shutdown signal=SIGTERM");
+  const auto step_done = log.find("method=Step session=" + id + " code=OK");
+  ASSERT_NE(shutdown, std::string::npos) << log;
+  ASSERT_NE(step_done, std::string::npos) << log;
+  EXPECT_LT(log.find(started), shutdown) << log;
+  EXPECT_LT(shutdown, step_done) << "the Step finished before the daemon took SIGTERM:\n" << log;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -987,7 +1075,7 @@ TEST(Service, ConcurrentClientsMatchSerialReplay) {
 // 9. The kite of KITE.md with its steering mode.
 
 TEST(Service, KiteSteeringMirrorsSideForce) {
-  Daemon daemon(kOneThread);
+  InProcessDaemon daemon;
   Api api(daemon);
   const Vector3 wind = wind_at(10.0, 8.0);
   std::array<double, 3> amplitudes = {0.5, -0.5, 0.0};
