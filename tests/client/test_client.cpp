@@ -1,11 +1,17 @@
 // Tests of the C++ client library (client/include/vortexd/client/client.h) against the real
-// vortexd daemon started by tests/service/daemon_fixture.
+// vortexd daemon started by tests/service/daemon_fixture, and of its retry policy against a
+// stand-in server that answers UNAVAILABLE and counts the attempts.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "daemon_fixture.h"
 #include "vortexd/client/client.h"
@@ -169,17 +175,18 @@ TEST_F(ClientTest, ExplicitClose) {
   EXPECT_NO_THROW(s.close());
 }
 
-TEST(ClientDaemonDown, UnavailableAfterRetriesWithinBoundedTime) {
+TEST(ClientDaemonDown, UnavailableAfterRetriesWithoutWaitingOutTheDeadline) {
   Daemon daemon(kOneThread);
   ClientOptions o;
   o.address = daemon.address();
-  o.deadline = std::chrono::milliseconds(5000);
+  o.deadline = std::chrono::milliseconds(60000);
   o.retries = 2;
   o.retry_backoff = std::chrono::milliseconds(20);
   Client client(o);
   EXPECT_EQ(client.server_info().api(), "vortexd.v1");
   daemon.stop();
-  const auto t0 = std::chrono::steady_clock::now();
+  // Nobody listens any more: every attempt fails at once with UNAVAILABLE. An attempt that
+  // waited for the port instead would end in DEADLINE_EXCEEDED after its 60 s.
   try {
     client.list_sessions();
     FAIL() << "list_sessions did not throw";
@@ -187,8 +194,135 @@ TEST(ClientDaemonDown, UnavailableAfterRetriesWithinBoundedTime) {
     EXPECT_EQ(e.code(), grpc::StatusCode::UNAVAILABLE) << e.what();
     EXPECT_EQ(std::string(e.what()).rfind("ListSessions: UNAVAILABLE: ", 0), 0u) << e.what();
   }
-  const auto elapsed = std::chrono::steady_clock::now() - t0;
-  EXPECT_LT(elapsed, std::chrono::seconds(10));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The retry policy of client.h, counted: a stand-in server answers every call UNAVAILABLE (but
+// CreateSession OK, so that there is a Session to call) and records each attempt.
+
+class UnavailableServer final : public vortexd::v1::Aerodynamics::Service {
+ public:
+  struct Attempt {
+    std::string rpc, session_header;
+    std::chrono::system_clock::duration deadline_left;
+    std::uint64_t step_index = 0;
+    double dt = 0;
+  };
+  UnavailableServer() {
+    grpc::ServerBuilder builder;
+    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port_);
+    builder.RegisterService(this);
+    server_ = builder.BuildAndStart();
+  }
+  ~UnavailableServer() override { server_->Shutdown(std::chrono::system_clock::now()); }
+  std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+  std::vector<Attempt> take() {
+    const std::lock_guard lock(mutex_);
+    return std::exchange(attempts_, {});
+  }
+  std::atomic<bool> create_ok{true};
+
+  using S = grpc::ServerContext;
+  grpc::Status CreateSession(S* c, const vortexd::v1::CreateSessionRequest*, vortexd::v1::CreateSessionResponse* r) override {
+    if (!create_ok) return refuse(c, "CreateSession");
+    r->mutable_session()->set_session_id("s-1-fake");
+    return grpc::Status::OK;
+  }
+  grpc::Status SetState(S* c, const vortexd::v1::SetStateRequest*, vortexd::v1::SetStateResponse*) override {
+    return refuse(c, "SetState");
+  }
+  grpc::Status Step(S* c, const vortexd::v1::StepRequest* q, vortexd::v1::StepResponse*) override {
+    return refuse(c, "Step", q->step_index(), q->dt());
+  }
+  grpc::Status GetLoads(S* c, const vortexd::v1::GetLoadsRequest*, vortexd::v1::GetLoadsResponse*) override {
+    return refuse(c, "GetLoads");
+  }
+  grpc::Status SaveState(S* c, const vortexd::v1::SaveStateRequest*, vortexd::v1::SaveStateResponse*) override {
+    return refuse(c, "SaveState");
+  }
+  grpc::Status RestoreState(S* c, const vortexd::v1::RestoreStateRequest*, vortexd::v1::RestoreStateResponse*) override {
+    return refuse(c, "RestoreState");
+  }
+  grpc::Status CloseSession(S* c, const vortexd::v1::CloseSessionRequest*, vortexd::v1::CloseSessionResponse*) override {
+    return refuse(c, "CloseSession");
+  }
+  grpc::Status ListSessions(S* c, const vortexd::v1::ListSessionsRequest*, vortexd::v1::ListSessionsResponse*) override {
+    return refuse(c, "ListSessions");
+  }
+  grpc::Status ServerInfo(S* c, const vortexd::v1::ServerInfoRequest*, vortexd::v1::ServerInfoResponse*) override {
+    return refuse(c, "ServerInfo");
+  }
+
+ private:
+  grpc::Status refuse(S* c, const char* rpc, std::uint64_t step_index = 0, double dt = 0) {
+    Attempt a{rpc, "", c->deadline() - std::chrono::system_clock::now(), step_index, dt};
+    const auto header = c->client_metadata().find("x-vortexd-session");
+    if (header != c->client_metadata().end()) a.session_header.assign(header->second.data(), header->second.size());
+    const std::lock_guard lock(mutex_);
+    attempts_.push_back(std::move(a));
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE, "stand-in: unavailable");
+  }
+  int port_ = 0;
+  std::unique_ptr<grpc::Server> server_;
+  std::mutex mutex_;
+  std::vector<Attempt> attempts_;
+};
+
+TEST(ClientRetries, UnavailableIsRetriedExactlyWhereSafe) {
+  UnavailableServer server;
+  ClientOptions o;
+  o.address = server.address();
+  o.deadline = std::chrono::milliseconds(5000);
+  o.retries = 2;
+  o.retry_backoff = std::chrono::milliseconds(1);
+  Client client(o);
+  Session s = client.create_session(small_wing());
+  ASSERT_EQ(s.id(), "s-1-fake");
+  /// The attempts of one call, which must fail with the server's UNAVAILABLE.
+  auto attempts = [&](const char* rpc, const std::function<void()>& call) {
+    SCOPED_TRACE(rpc);
+    try {
+      call();
+      ADD_FAILURE() << "did not throw";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), grpc::StatusCode::UNAVAILABLE) << e.what();
+      EXPECT_EQ(e.message(), "stand-in: unavailable");
+      EXPECT_EQ(e.rpc(), rpc);
+    }
+    const auto seen = server.take();
+    for (const auto& a : seen) {
+      EXPECT_EQ(a.rpc, rpc);
+      EXPECT_GT(a.deadline_left, std::chrono::system_clock::duration::zero()) << "every attempt has a deadline";
+      // of ClientOptions::deadline (gRPC sends the timeout rounded up to its wire precision)
+      EXPECT_LE(a.deadline_left, o.deadline + std::chrono::milliseconds(50));
+      const std::string r = rpc;
+      if (r != "ListSessions" && r != "ServerInfo" && r != "CreateSession") {
+        EXPECT_EQ(a.session_header, "s-1-fake") << "the router header names the session";
+      }
+    }
+    return seen;
+  };
+  EXPECT_EQ(attempts("ListSessions", [&] { client.list_sessions(); }).size(), 3u);
+  EXPECT_EQ(attempts("ServerInfo", [&] { client.server_info(); }).size(), 3u);
+  EXPECT_EQ(attempts("SetState", [&] { s.set_wind(wind()); }).size(), 3u);
+  const auto steps = attempts("Step", [&] { s.step(0.025); });
+  ASSERT_EQ(steps.size(), 3u);
+  for (const auto& a : steps) {
+    EXPECT_EQ(a.step_index, 0u) << "a retried Step repeats its step_index";
+    EXPECT_EQ(a.dt, 0.025) << "and its dt";
+  }
+  EXPECT_EQ(s.step_index(), 0u);
+  EXPECT_EQ(attempts("GetLoads", [&] { s.loads(); }).size(), 3u);
+  EXPECT_EQ(attempts("SaveState", [&] { s.save(); }).size(), 1u) << "each SaveState makes a checkpoint";
+  EXPECT_EQ(attempts("RestoreState", [&] { s.restore("cp-1"); }).size(), 3u);
+  EXPECT_EQ(attempts("RestoreState", [&] { s.restore("cp-1", true); }).size(), 1u) << "discard is not idempotent";
+  EXPECT_EQ(attempts("CloseSession", [&] { s.close(); }).size(), 3u);
+  server.create_ok = false;
+  EXPECT_EQ(attempts("CreateSession", [&] { client.create_session(small_wing()); }).size(), 1u)
+      << "a lost reply would leak a second session";
+  o.retries = 0;
+  Client no_retries(o);
+  EXPECT_EQ(attempts("ListSessions", [&] { no_retries.list_sessions(); }).size(), 1u);
 }
 
 }  // namespace
