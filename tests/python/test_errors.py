@@ -3,6 +3,7 @@
 every gRPC status code)."""
 import threading
 import time
+import types
 
 import grpc
 import numpy as np
@@ -94,52 +95,89 @@ def test_resource_exhausted_on_the_panel_limit(client):
 
 
 def test_deadline_exceeded_leaves_the_session_unchanged(client):
+    # The first step of a 3840-panel wing assembles its influence matrix (seconds on one thread):
+    # a 1 ms deadline passes long before the step could commit, so the server cancels it.
     with client.create_session([small_wing(airfoil_panels=64, spanwise_panels=60)],
                                density=1.2) as s:
         s.set_wind(WIND)
         with pytest.raises(vortexd.DeadlineExceeded) as ei:
-            s.step(0.01, deadline=0.001)  # the first step assembles a 3840-panel matrix
+            s.step(0.01, deadline=0.001)
         check(ei, vortexd.DeadlineExceeded, "Step", grpc.StatusCode.DEADLINE_EXCEEDED, "")
         assert isinstance(ei.value, TimeoutError)
-        r = s.step(0.01)  # same index: the server cancelled the step, or replays it
-        assert r.step_index == 1
+        # GetLoads waits for the session, so for the given-up step to end on the server.
+        with pytest.raises(vortexd.FailedPrecondition):
+            s.get_loads()
+        assert s.step_index == 0
+        r = s.step(0.01)  # the same index computes the step: nothing was committed
+        assert r.step_index == 1 and not r.replayed
 
 
-def test_unavailable_without_a_daemon_after_bounded_retries():
+def test_unavailable_without_a_daemon_after_bounded_retries(monkeypatch):
     # a port nobody listens on: the port of a daemon that has exited
     with LocalDaemon(DAEMON) as d:
         address = d.address
-    c = vortexd.Client(address, deadline=5.0, retries=2, retry_backoff=0.05)
-    t0 = time.monotonic()
+    c = vortexd.Client(address, deadline=60.0, retries=2, retry_backoff=0.05)
+    attempts, sleeps = [], []
+    real = c._stub.ServerInfo
+
+    def counted(request, timeout=None, **kwargs):
+        attempts.append(timeout)
+        return real(request, timeout=timeout, **kwargs)
+
+    monkeypatch.setattr(c._stub, "ServerInfo", counted)
+    monkeypatch.setattr(vortexd.client, "_time", types.SimpleNamespace(sleep=sleeps.append))
     with pytest.raises(vortexd.Unavailable) as ei:
         c.server_info()
-    elapsed = time.monotonic() - t0
+    # UNAVAILABLE, not DEADLINE_EXCEEDED: no attempt waited out its 60 s for the port.
     check(ei, vortexd.Unavailable, "ServerInfo", grpc.StatusCode.UNAVAILABLE, "")
-    assert 0.15 <= elapsed < 10.0  # slept 0.05 + 0.1 between the three attempts
+    assert attempts == [60.0, 60.0, 60.0]  # 1 + retries attempts, each with the deadline
+    assert sleeps == [0.05, 0.1]  # the backoff doubles between them
     c.close()
 
 
-def test_cancelled_when_the_client_closes_during_a_call(daemon):
-    c = vortexd.Client(daemon.address, deadline=120.0)
-    s = c.create_session([small_wing(airfoil_panels=64, spanwise_panels=60)], density=1.2)
-    s.set_wind(WIND)
-    caught = []
+def wait_for_log(daemon, text, timeout=60.0):
+    """Polls the daemon's log until it contains ``text`` (bounded); whether it did."""
+    give_up = time.monotonic() + timeout
+    while text not in daemon.log():
+        if time.monotonic() > give_up:
+            return False
+        time.sleep(0.001)
+    return True
 
-    def stepper():
-        try:
-            s.step(0.01)
-        except vortexd.VortexdError as e:
-            caught.append(e)
 
-    t = threading.Thread(target=stepper)
-    t.start()
-    time.sleep(0.3)  # the step (matrix assembly) is in flight
-    c.close()
-    t.join(60)
-    assert len(caught) == 1 and type(caught[0]) is vortexd.Cancelled, caught
-    assert caught[0].code == grpc.StatusCode.CANCELLED and caught[0].rpc == "Step"
-    with vortexd.Client(daemon.address) as other:
-        other.attach(s.id).close()
+def test_cancelled_when_the_client_closes_during_a_call():
+    # At trace level the daemon logs "method=Step session=<id> event=call_started" when the Step
+    # reaches its handler; the client closes once that line is in the log. The first step of a
+    # 3840-panel wing assembles its influence matrix (seconds on one thread), far longer than the
+    # time from that line to the close, so the server sees the cancellation while it steps: it
+    # answers CANCELLED and the session is unchanged.
+    with LocalDaemon(DAEMON, "--solver-threads", "1", "--log-level", "trace") as daemon:
+        c = vortexd.Client(daemon.address, deadline=120.0)
+        s = c.create_session([small_wing(airfoil_panels=64, spanwise_panels=60)], density=1.2)
+        s.set_wind(WIND)
+        caught = []
+
+        def stepper():
+            try:
+                s.step(0.01)
+            except vortexd.VortexdError as e:
+                caught.append(e)
+
+        t = threading.Thread(target=stepper)
+        t.start()
+        assert wait_for_log(daemon, f"method=Step session={s.id} event=call_started"), daemon.log()
+        c.close()
+        t.join(60)
+        assert len(caught) == 1 and type(caught[0]) is vortexd.Cancelled, caught
+        assert caught[0].code == grpc.StatusCode.CANCELLED and caught[0].rpc == "Step"
+        with vortexd.Client(daemon.address) as other:
+            again = other.attach(s.id)
+            with pytest.raises(vortexd.FailedPrecondition):  # waits for the step to end
+                again.get_loads()
+            assert again.info.step_index == 0
+            # The handler logs the Step's answer just after it releases the session.
+            assert wait_for_log(daemon, f"method=Step session={s.id} owner=- code=CANCELLED"), daemon.log()
+            again.close()
 
 
 class FakeCall(grpc.RpcError):
