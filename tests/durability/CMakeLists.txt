@@ -4,6 +4,7 @@ if(TARGET vortexd_service AND TARGET vortexd)
   find_package(SQLite3 REQUIRED)
   add_executable(test_durability test_durability.cpp)
   target_link_libraries(test_durability PRIVATE vortexd_service vortexd::session SQLite::SQLite3 GTest::gtest_main)
+  target_compile_definitions(test_durability PRIVATE VORTEXD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(test_durability DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
 if(TARGET vortexd)
@@ -12,14 +13,10 @@ if(TARGET vortexd)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/crash_test.py --vortexd $<TARGET_FILE:vortexd> --kills 25)
   add_test(NAME Durability.CorruptSessionIsDataLoss
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/corruption_test.py --vortexd $<TARGET_FILE:vortexd>)
-  # A store of record format version 1 (data/v1) is recovered and continues: bit for bit in a
-  # GCC release build (the build that wrote the fixture), to 1e-9 in others.
-  set(_exact "")
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_BUILD_TYPE STREQUAL "Release")
-    set(_exact "--exact")
-  endif()
+  # A store of record format version 1 (data/v1) is recovered and continues as a fresh replay
+  # of its calls in the same daemon (to 1e-9: the old build's last bits are not this build's).
   add_test(NAME Durability.FormatVersion1StoreContinues
-           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/format_v1_test.py --vortexd $<TARGET_FILE:vortexd> ${_exact})
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/format_v1_test.py --vortexd $<TARGET_FILE:vortexd>)
   set_tests_properties(Durability.CrashKill Durability.CorruptSessionIsDataLoss
                        Durability.FormatVersion1StoreContinues PROPERTIES TIMEOUT 180)
 endif()

@@ -1,14 +1,16 @@
 #!/usr/bin/python3
 """Old store format: a data directory written by a daemon of record format version 1 (commit
 913e15e, before the deformation rates; tests/durability/make_v1_fixture.py made it) is recovered
-by this daemon, and its session continues as the old daemon continued it: bit for bit with
---exact (CTest passes it to a GCC release build, the build that made the fixture), else to a
-relative 1e-9 (another compiler or optimisation level rounds differently).
+by this daemon, and its session continues as a fresh session that replays the fixture's calls in
+the same daemon: the loads of the next step agree to a relative 1e-9 (the old build's state and
+this build's replay differ at most in the last bits; a misread record by far more), the info
+exactly. The in-process test Durability.FormatVersion1StoreContinuesAsAFreshReplay compares every
+panel field and the wake as well.
 
-The fixture (data/v1/sessions.db): one steered wing, 4 steps with mode amplitudes, a checkpoint
-cp-1, at step index 4. The old daemon's next step (dt 0.05) gave the force below.
+The fixture (data/v1/sessions.db): one steered wing, wind (10, 0, 1) m/s, steps k = 0..3 of
+dt 0.05 s after SetState steering = 0.1 k, a checkpoint cp-1, at step index 4.
 
-Usage: format_v1_test.py --vortexd BIN [--exact]
+Usage: format_v1_test.py --vortexd BIN
 """
 import argparse
 import os
@@ -24,18 +26,53 @@ import grpc  # noqa: E402
 from crash_test import Supervisor, check, pb, pb_grpc  # noqa: E402
 
 SESSION = "s-1-3b28d1c34c756474"
-EXPECTED_FORCE = ["-0x1.8f7e0582a134fp+2", "-0x1.50b5f21dc66a6p-3", "0x1.48e02ab44b9a6p+6"]
+DT = 0.05
 
 
-def force_hex(response):
+def force(response):
     f = response.loads[0].force
-    return [float(v).hex() for v in (f.x, f.y, f.z)]
+    return [f.x, f.y, f.z]
+
+
+def close(a, b, fraction=1e-9):
+    scale = max(abs(x) for x in b)
+    return all(abs(x - y) <= fraction * scale for x, y in zip(a, b))
+
+
+def steer(stub, sid, value, field="mode_amplitudes"):
+    s = pb.SetStateRequest(session_id=sid)
+    getattr(s.bodies.add(body="wing"), field)["steering"] = value
+    stub.SetState(s, timeout=30)
+
+
+def replay(stub):
+    """The fixture's calls (make_v1_fixture.py) on a fresh session of the same wing."""
+    wing = pb.BodySpec(name="wing")
+    w = wing.surfaces.add().wing
+    w.airfoil.naca = "0012"
+    w.span, w.root_chord, w.airfoil_panels, w.spanwise_panels = 4.0, 1.0, 12, 6
+    wing.modes.add(name="steering", steering_scale=0.2)
+    sid = stub.CreateSession(pb.CreateSessionRequest(bodies=[wing], label="v1-fixture"),
+                             timeout=30).session.session_id
+    stub.SetState(pb.SetStateRequest(session_id=sid, wind=pb.Vec3(x=10.0, z=1.0)), timeout=30)
+    for k in range(4):
+        steer(stub, sid, 0.1 * k)
+        stub.Step(pb.StepRequest(session_id=sid, dt=DT, step_index=k), timeout=60)
+    stub.SaveState(pb.SaveStateRequest(session_id=sid), timeout=30)
+    return sid
+
+
+def info(stub, sid):
+    for i in stub.ListSessions(pb.ListSessionsRequest(), timeout=30).sessions:
+        if i.session_id == sid:
+            i.session_id = ""
+            return i
+    raise AssertionError(f"{sid} is not listed")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--vortexd", required=True)
-    ap.add_argument("--exact", action="store_true")
     args = ap.parse_args()
     work = tempfile.mkdtemp(prefix="vortexd-format-v1-")
     try:
@@ -49,30 +86,29 @@ def main():
         stub = pb_grpc.AerodynamicsStub(channel)
         ids = [s.session_id for s in stub.ListSessions(pb.ListSessionsRequest(), timeout=30).sessions]
         check(ids == [SESSION], f"the fixture's session is listed: {ids}")
-        r = stub.Step(pb.StepRequest(session_id=SESSION, dt=0.05, step_index=4), timeout=60)
+        fresh = replay(stub)
+        check(info(stub, SESSION) == info(stub, fresh),
+              f"the recovered info is the replay's: {info(stub, SESSION)} vs {info(stub, fresh)}")
+        r = stub.Step(pb.StepRequest(session_id=SESSION, dt=DT, step_index=4), timeout=60)
+        want = stub.Step(pb.StepRequest(session_id=fresh, dt=DT, step_index=4), timeout=60)
         check(r.step_index == 5, f"step index 5 after the step, got {r.step_index}")
-        got, want = force_hex(r), EXPECTED_FORCE
-        if args.exact:
-            check(got == want, f"the recovered session continues as the old daemon did: {got} != {want}")
-        else:
-            g, w = [float.fromhex(x) for x in got], [float.fromhex(x) for x in want]
-            scale = max(abs(x) for x in w)
-            check(all(abs(a - b) <= 1e-9 * scale for a, b in zip(g, w)),
-                  f"the recovered session continues as the old daemon did: {g} vs {w}")
+        got = force(r)
+        check(close(got, force(want)),
+              f"the recovered session continues as the replay: {got} vs {force(want)}")
         # The old checkpoint restores, and the same step again gives the same answer.
         stub.RestoreState(pb.RestoreStateRequest(session_id=SESSION, checkpoint_id="cp-1"), timeout=30)
-        r2 = stub.Step(pb.StepRequest(session_id=SESSION, dt=0.05, step_index=4), timeout=60)
-        check(force_hex(r2) == got, f"after RestoreState(cp-1): {force_hex(r2)} != {got}")
+        r2 = stub.Step(pb.StepRequest(session_id=SESSION, dt=DT, step_index=4), timeout=60)
+        check(force(r2) == got, f"after RestoreState(cp-1): {force(r2)} != {got}")
         # New fields on the old session: a steering rate changes the loads.
         stub.RestoreState(pb.RestoreStateRequest(session_id=SESSION, checkpoint_id="cp-1"), timeout=30)
-        s = pb.SetStateRequest(session_id=SESSION)
-        s.bodies.add(body="wing").mode_rates["steering"] = 2.0
-        stub.SetState(s, timeout=30)
-        r3 = stub.Step(pb.StepRequest(session_id=SESSION, dt=0.05, step_index=4), timeout=60)
-        check(force_hex(r3) != got, "a mode rate changes the loads")
+        steer(stub, SESSION, 2.0, "mode_rates")
+        r3 = stub.Step(pb.StepRequest(session_id=SESSION, dt=DT, step_index=4), timeout=60)
+        check(not close(force(r3), got), "a mode rate changes the loads")
         channel.close()
         sup.stop()
-        print("format_v1_test: version-1 store recovered and continued " + ("bit for bit" if args.exact else "to 1e-9") + "; OK")
+        exact = got == force(want)
+        print("format_v1_test: version-1 store recovered and continued as this build's replay ("
+              + ("bit for bit" if exact else "to 1e-9") + "); OK")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

@@ -1,12 +1,17 @@
 // Durability of the session layer: the record format (round trip bit for bit, every corruption
-// and truncation detected), the SQLite store, recovery of sessions that then continue
-// bit-identically, idle and memory-budget eviction, owners, and DATA_LOSS for one corrupt
-// session while the others are served.
+// and truncation detected), the SQLite store (errors name the SQLite call), recovery of sessions
+// that then continue bit-identically, a store of record format version 1 that continues as a
+// fresh replay of its recipe in this build, idle and memory-budget eviction, owners, and
+// DATA_LOSS for one corrupt session while the others are served.
+#include <google/protobuf/util/field_comparator.h>
+#include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <thread>
@@ -365,4 +370,183 @@ TEST(Durability, SecondDaemonOnTheSameDirectoryIsRefused) {
   TempDir dir;
   Store first(dir.path);
   EXPECT_THROW(Store second(dir.path), std::runtime_error);
+}
+
+TEST(Durability, StoreErrorsNameTheSqliteCall) {
+  TempDir dir;
+  Store store(dir.path);
+  SessionManager m(limits(), with_store(store));
+  const auto s = create(m, wing_request("busy"));
+  // Another connection holds the write lock: the store's BEGIN IMMEDIATE is refused at once.
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open((dir.path + "/sessions.db").c_str(), &other), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN EXCLUSIVE", nullptr, nullptr, nullptr), SQLITE_OK);
+  try {
+    create(m, wing_request("refused"));
+    ADD_FAILURE() << "a write through a locked database succeeded";
+  } catch (const SessionError& e) {
+    EXPECT_EQ(e.code(), Code::kInternal);
+    EXPECT_EQ(std::string(e.what()).rfind("store: sqlite3_exec(BEGIN IMMEDIATE) (create session): ", 0), 0u)
+        << e.what();
+  }
+  EXPECT_EQ(code_of([&] { advance(m, s->id(), 1); }), Code::kInternal);
+  EXPECT_EQ(m.acquire(s->id())->info().step_index, 0u) << "a refused write leaves the session as it was";
+  ASSERT_EQ(sqlite3_exec(other, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(other);
+  advance(m, s->id(), 1);  // and the store works again
+  EXPECT_EQ(m.acquire(s->id())->info().step_index, 1u);
+}
+
+// ---------------------------------------------------------------------------------------------
+// A store of record format version 1 (data/v1/sessions.db, written by the daemon of commit
+// 913e15e with make_v1_fixture.py: one steered wing, wind (10, 0, 1) m/s, steps k = 0..3 of
+// dt 0.05 s each after SetState steering = 0.1 k, then SaveState cp-1) is recovered and
+// continues as a fresh session that replays the same recipe (read from the store) in this
+// build. The old build's state is compared with this build's replay to a relative 1e-9: a
+// compiler or Eigen change moves the last bits and no more, while a misread record (a value in
+// the wrong place, a missing row, a double read as a float) is off by far more (the negative
+// control below). Counts, indices, times and amplitudes are compared exactly.
+
+namespace v1_fixture {
+
+constexpr const char* kSession = "s-1-3b28d1c34c756474";
+constexpr double kDt = 0.05;
+
+/// Exact except for doubles, which may differ by `fraction` of the larger (or 1e-12 absolute).
+std::string approximately(const google::protobuf::Message& a, const google::protobuf::Message& b,
+                          double fraction = 1e-9) {
+  google::protobuf::util::DefaultFieldComparator comparator;
+  comparator.set_float_comparison(google::protobuf::util::DefaultFieldComparator::APPROXIMATE);
+  comparator.SetDefaultFractionAndMargin(fraction, 1e-12);
+  google::protobuf::util::MessageDifferencer d;
+  d.set_field_comparator(&comparator);
+  std::string report;
+  d.ReportDifferencesToString(&report);
+  if (d.Compare(a, b)) return "";
+  return report.empty() ? "(differ)" : report.substr(0, 3000);
+}
+
+bool bitwise(const google::protobuf::Message& a, const google::protobuf::Message& b) {
+  return google::protobuf::util::MessageDifferencer::Equals(a, b);
+}
+
+struct Service {
+  explicit Service(session::ManagerOptions o = {}) : manager(limits(), std::move(o)), service(manager) {}
+  SessionManager manager;
+  vortexd::daemon::AerodynamicsService service;
+
+  template <class Request, class Response>
+  Response call(const Request& request) {
+    Response response;
+    const grpc::Status s = service.invoke(vortexd::daemon::Caller{}, request, &response);
+    EXPECT_TRUE(s.ok()) << s.error_message();
+    return response;
+  }
+  v1::SessionInfo info(const std::string& id) {
+    const auto all = call<v1::ListSessionsRequest, v1::ListSessionsResponse>({});
+    for (const auto& i : all.sessions())
+      if (i.session_id() == id) return i;
+    ADD_FAILURE() << "not listed: " << id;
+    return {};
+  }
+  v1::GetLoadsResponse loads(const std::string& id) {
+    v1::GetLoadsRequest q;
+    q.set_session_id(id);
+    q.set_panel_fields(true);
+    q.set_wake_geometry(true);
+    return call<v1::GetLoadsRequest, v1::GetLoadsResponse>(q);
+  }
+  v1::StepResponse step(const std::string& id, std::uint64_t index) {
+    v1::StepRequest q;
+    q.set_session_id(id);
+    q.set_dt(kDt);
+    q.set_step_index(index);
+    v1::StepResponse r = call<v1::StepRequest, v1::StepResponse>(q);
+    r.clear_summary();  // wall times (and the residual's last bits)
+    return r;
+  }
+  void steer(const std::string& id, double amplitude, const char* field = "mode_amplitudes") {
+    v1::SetStateRequest q;
+    q.set_session_id(id);
+    auto* b = q.add_bodies();
+    b->set_body("wing");
+    (*(std::string(field) == "mode_rates" ? b->mutable_mode_rates() : b->mutable_mode_amplitudes()))["steering"] =
+        amplitude;
+    call<v1::SetStateRequest, v1::SetStateResponse>(q);
+  }
+  void restore(const std::string& id, const std::string& checkpoint) {
+    v1::RestoreStateRequest q;
+    q.set_session_id(id);
+    q.set_checkpoint_id(checkpoint);
+    call<v1::RestoreStateRequest, v1::RestoreStateResponse>(q);
+  }
+};
+
+/// The fixture's calls on a fresh session of `recipe`; its id.
+std::string replay(Service& fresh, const v1::CreateSessionRequest& recipe) {
+  const std::string id = fresh.call<v1::CreateSessionRequest, v1::CreateSessionResponse>(recipe).session().session_id();
+  v1::SetStateRequest wind;
+  wind.set_session_id(id);
+  wind.mutable_wind()->set_x(10.0);
+  wind.mutable_wind()->set_z(1.0);
+  fresh.call<v1::SetStateRequest, v1::SetStateResponse>(wind);
+  for (int k = 0; k < 4; ++k) {
+    fresh.steer(id, 0.1 * k);
+    fresh.step(id, static_cast<std::uint64_t>(k));
+  }
+  v1::SaveStateRequest save;
+  save.set_session_id(id);
+  EXPECT_EQ((fresh.call<v1::SaveStateRequest, v1::SaveStateResponse>(save).checkpoint_id()), "cp-1");
+  return id;
+}
+
+}  // namespace v1_fixture
+
+TEST(Durability, FormatVersion1StoreContinuesAsAFreshReplay) {
+  using namespace v1_fixture;
+  TempDir dir;
+  std::filesystem::copy_file(VORTEXD_SOURCE_DIR "/tests/durability/data/v1/sessions.db", dir.path + "/sessions.db");
+  Store store(dir.path);
+  Service old(with_store(store));
+  v1::CreateSessionRequest recipe;
+  ASSERT_TRUE(recipe.ParseFromString(record::decode_recipe(store.load(kSession).recipe).bytes));
+  Service fresh;
+  const std::string id = replay(fresh, recipe);
+
+  // The recovered session is where the replay is: info exactly, state and last answer closely.
+  v1::SessionInfo info_old = old.info(kSession), info_new = fresh.info(id);
+  EXPECT_EQ(info_old.step_index(), 4u);
+  EXPECT_EQ(info_old.saved_states(), 1u);
+  info_new.set_session_id(kSession);
+  EXPECT_TRUE(bitwise(info_old, info_new)) << info_old.DebugString() << " vs " << info_new.DebugString();
+  const v1::GetLoadsResponse state_old = old.loads(kSession), state_new = fresh.loads(id);
+  ASSERT_EQ(state_old.fields_size(), 1);
+  ASSERT_GT(state_old.wakes(0).strength_size(), 0);
+  EXPECT_EQ(approximately(state_old, state_new), "") << "the recovered state";
+  EXPECT_EQ(approximately(old.step(kSession, 3), fresh.step(id, 3)), "") << "the stored answer of the last step";
+
+  // It continues as the replay does.
+  const v1::StepResponse next_old = old.step(kSession, 4), next_new = fresh.step(id, 4);
+  EXPECT_EQ(next_old.step_index(), 5u);
+  EXPECT_EQ(approximately(next_old, next_new), "") << "the step after recovery";
+  EXPECT_EQ(approximately(old.loads(kSession), fresh.loads(id)), "") << "the state after it";
+  const bool exact = bitwise(state_old, state_new) && bitwise(next_old, next_new);
+  RecordProperty("bit_identical_to_the_replay", exact ? "yes" : "no");
+  std::printf("[   INFO   ] the version-1 session is %s this build's replay\n",
+              exact ? "bit for bit" : "within 1e-9 of");
+
+  // Its checkpoint restores (the same step gives the same answer, bit for bit: same build,
+  // same state), and the new fields work on the old session.
+  old.restore(kSession, "cp-1");
+  EXPECT_TRUE(bitwise(old.step(kSession, 4), next_old)) << "after RestoreState(cp-1)";
+  old.restore(kSession, "cp-1");
+  old.steer(kSession, 2.0, "mode_rates");
+  EXPECT_NE(approximately(old.step(kSession, 4), next_old), "") << "a mode rate changes the loads";
+
+  // Negative control: one doublet of the state read as a float is caught.
+  v1::GetLoadsResponse misread = state_new;
+  const double d = misread.fields(0).doublet(7);
+  ASSERT_NE(static_cast<double>(static_cast<float>(d)), d);
+  misread.mutable_fields(0)->set_doublet(7, static_cast<float>(d));
+  EXPECT_NE(approximately(misread, state_new), "") << "the comparison misses a float32 misread";
 }
