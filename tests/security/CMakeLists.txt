@@ -1,7 +1,9 @@
 # Authentication, isolation and TLS against the real daemon (openssl makes the certificates).
 if(TARGET vortexd AND TARGET vortexd_client)
-  add_executable(test_security test_security.cpp ${PROJECT_SOURCE_DIR}/tests/service/daemon_fixture.cpp)
-  target_link_libraries(test_security PRIVATE vortexd_service vortexd::client GTest::gtest_main)
+  find_package(spdlog REQUIRED)
+  add_executable(test_security test_security.cpp ${PROJECT_SOURCE_DIR}/tests/service/daemon_fixture.cpp
+                 ${PROJECT_SOURCE_DIR}/tests/service/in_process_daemon.cpp)
+  target_link_libraries(test_security PRIVATE vortexd_daemon vortexd::client spdlog::spdlog GTest::gtest_main)
   target_include_directories(test_security PRIVATE ${PROJECT_SOURCE_DIR}/tests/service)
   target_compile_definitions(test_security PRIVATE VORTEXD_DAEMON="$<TARGET_FILE:vortexd>")
   add_dependencies(test_security vortexd)

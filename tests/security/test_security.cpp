@@ -1,8 +1,10 @@
-// Authentication and isolation against the real daemon: bearer tokens (missing / wrong ->
+// Authentication and isolation against the daemon: bearer tokens (missing / wrong ->
 // UNAUTHENTICATED), N owners x M sessions with every cross access refused PERMISSION_DENIED with
 // the same message as for an id that does not exist (and nothing changed), ListSessions and
 // ServerInfo per owner, the per-owner session limit, TLS and mutual TLS with certificates made
 // by openssl in the test (C++ client options), and the refusal of non-loopback plaintext.
+// The flags, TLS and the exit codes are tested on the real binary; the token checks that need
+// no process run on the daemon library in process (tests/service/in_process_daemon.h).
 // Unit part: the token file parser and the loopback test (server/daemon/auth.h).
 #include <gtest/gtest.h>
 #include <fcntl.h>
@@ -21,6 +23,7 @@
 
 #include "auth.h"
 #include "daemon_fixture.h"
+#include "in_process_daemon.h"
 #include "vortexd/client/client.h"
 
 extern char** environ;
@@ -29,6 +32,7 @@ namespace {
 
 namespace v1 = vortexd::v1;
 using vortexd::testing::Daemon;
+using vortexd::testing::InProcessDaemon;
 namespace fs = std::filesystem;
 
 struct TempDir {
@@ -226,7 +230,9 @@ TEST(Security, TokenFileAndLoopbackRules) {
 
 TEST(Security, MissingOrWrongTokenIsUnauthenticated) {
   TempDir dir;
-  Daemon daemon({"--auth-tokens", token_file(dir)});
+  auto options = InProcessDaemon::options();
+  options.auth_tokens = token_file(dir);
+  InProcessDaemon daemon(options);
   auto stub = daemon.stub();
   for (const std::string& token : {std::string(), std::string("nobody-token-0123456789abcdef")}) {
     v1::CreateSessionResponse created;
@@ -330,7 +336,10 @@ TEST(Security, CrossOwnerAccessIsRefusedAndIndistinguishableFromNoSession) {
 
 TEST(Security, PerOwnerSessionLimit) {
   TempDir dir;
-  Daemon daemon({"--auth-tokens", token_file(dir), "--max-sessions-per-owner", "2"});
+  auto options = InProcessDaemon::options();
+  options.auth_tokens = token_file(dir);
+  options.max_sessions_per_owner = 2;
+  InProcessDaemon daemon(options);
   auto stub = daemon.stub();
   v1::CreateSessionResponse r;
   ASSERT_TRUE(stub->CreateSession(ctx(token_of("alice")).get(), small_wing("a"), &r).ok());
