@@ -4,7 +4,7 @@
 //
 // Contract
 // - DaemonOptions has one field per flag of vortexd (field = the long flag without "--", with
-//   '_' for '-'; --max-panels is max_panels), with the flag's default. validate() checks every
+//   '_' for '-': --max-panels is max_panels), with the flag's default. validate() checks every
 //   field and the rules between fields, and throws InvalidOption naming the field, the value
 //   and the rule: "max_sessions = 0: must be in [1, 1048576]". kBounds below are the ranges;
 //   the flags check the same ones.
