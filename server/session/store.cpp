@@ -54,8 +54,13 @@ struct Store::Statement {
     const int rc = sqlite3_prepare_v3(store.db_, sql, -1, SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
     if (rc != SQLITE_OK) store.fail("sqlite3_prepare_v3", name, rc);
   }
-  /// sqlite3_finalize answers the error of the last step, which step() has already thrown.
-  ~Statement() { sqlite3_finalize(stmt); }
+  /// A failed sqlite3_finalize is logged (a destructor does not throw); it repeats the error of
+  /// the statement's last step, which step() has already thrown.
+  ~Statement() {
+    if (const int rc = sqlite3_finalize(stmt); rc != SQLITE_OK)
+      spdlog::warn("event=store_finalize_failed statement=\"{}\" error=\"sqlite3_finalize: {}\"", name,
+                   sqlite3_errstr(rc));
+  }
   Statement(const Statement&) = delete;
   Statement& operator=(const Statement&) = delete;
 
