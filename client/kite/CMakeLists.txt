@@ -12,6 +12,9 @@ if(TARGET vortexd_client)
     src/geometry.cpp
     src/controller.cpp
     src/cosimulation.cpp
+    src/steering_simulator.cpp
+    src/aerodynamics_simulator.cpp
+    src/kite_tether_simulator.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/clark_y.cpp)
   add_library(vortexd::kite ALIAS vortexd_kite)
   target_include_directories(vortexd_kite PUBLIC

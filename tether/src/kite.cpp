@@ -58,6 +58,23 @@ Eigen::Vector3d KiteSystem::velocity(const Eigen::VectorXd& y) const {
   return tether_.velocity(y, tether_.segments());
 }
 
+KiteSystem::GeneralisedVelocity KiteSystem::generalised_velocity(const Eigen::VectorXd& y) const {
+  const int N = tether_.segments();
+  GeneralisedVelocity q;
+  q.head<3>() = tether_.velocity(y, N - 1);
+  q.segment<3>(3) = tether_.velocity(y, N);
+  q(6) = yaw_rate(y);
+  return q;
+}
+
+void KiteSystem::add_to_generalised_velocity(Eigen::VectorXd& y,
+                                             const GeneralisedVelocity& dq) const {
+  const int N = tether_.segments();
+  if (N >= 2) tether_.mutable_velocity(y, N - 1) += dq.head<3>();
+  tether_.mutable_velocity(y, N) += dq.segment<3>(3);
+  y(yaw_rate_index()) += dq(6);
+}
+
 KiteFrame KiteSystem::frame(const Eigen::VectorXd& y) const {
   const int N = tether_.segments();
   const Eigen::Vector3d d = tether_.position(y, N) - tether_.position(y, N - 1);
@@ -73,7 +90,7 @@ KiteFrame KiteSystem::frame(const Eigen::VectorXd& y) const {
   const Eigen::Vector3d e_up = a / n;
   const Eigen::Vector3d x0 = -e_up;
   const Eigen::Vector3d z0 = x0.cross(f.y_b);
-  const double psi = y(yaw_index()), r = y(yaw_rate_index());
+  const double psi = yaw(y), r = yaw_rate(y);
   f.x_b = std::cos(psi) * x0 - std::sin(psi) * z0;
   f.z_b = std::sin(psi) * x0 + std::cos(psi) * z0;
   f.R.col(0) = f.x_b;
@@ -108,7 +125,7 @@ void KiteSystem::rhs(double t, const Eigen::VectorXd& y, Eigen::VectorXd& ydot) 
   Eigen::VectorXd tdot(n);
   tether_.rhs(t, y.head(n), tdot);
   ydot.head(n) = tdot;
-  const int top = 3 * N + 3 * (N - 1), below = top - 3;
+  const int top = tether_.velocity_offset(N), below = top - 3;  // nodes N and N - 1
   Eigen::Matrix<double, 7, 1> load;
   load.head<3>() = N >= 2 ? Eigen::Vector3d(tdot.segment<3>(below) * tether_.node_mass(N - 1))
                           : Eigen::Vector3d::Zero();
@@ -118,7 +135,7 @@ void KiteSystem::rhs(double t, const Eigen::VectorXd& y, Eigen::VectorXd& ydot) 
   if (N >= 2) ydot.segment<3>(below) = acc.head<3>();
   ydot.segment<3>(top) = acc.segment<3>(3);
   const KiteFrame f = frame(y);
-  ydot(yaw_index()) = y(yaw_rate_index()) - f.reference_rate;
+  ydot(yaw_index()) = yaw_rate(y) - f.reference_rate;
   ydot(yaw_rate_index()) = acc(6);
 }
 

@@ -30,12 +30,17 @@ double Tether::total_mass() const { return p_.mass_per_length * p_.length + p_.e
 
 Eigen::Vector3d Tether::position(const Eigen::VectorXd& y, int i) const {
   if (i == 0) return p_.anchor;
-  return y.segment<3>(3 * (i - 1));
+  return y.segment<3>(position_offset(i));
 }
 
 Eigen::Vector3d Tether::velocity(const Eigen::VectorXd& y, int i) const {
   if (i == 0) return Eigen::Vector3d::Zero();
-  return y.segment<3>(3 * p_.segments + 3 * (i - 1));
+  return y.segment<3>(velocity_offset(i));
+}
+
+Eigen::VectorBlock<Eigen::VectorXd, 3> Tether::mutable_velocity(Eigen::VectorXd& y, int i) const {
+  if (i < 1 || i > p_.segments) throw std::out_of_range("Tether::mutable_velocity: node index");
+  return y.segment<3>(velocity_offset(i));
 }
 
 double Tether::smooth_max(double T, double eps) {
@@ -105,7 +110,7 @@ void Tether::rhs(double /*t*/, const Eigen::VectorXd& y, Eigen::VectorXd& ydot) 
   ydot.resize(6 * N);
   const Eigen::Matrix3Xd F = nodal_forces(y);
   ydot.head(3 * N) = y.tail(3 * N);
-  for (int i = 1; i <= N; ++i) ydot.segment<3>(3 * N + 3 * (i - 1)) = F.col(i - 1) / node_mass(i);
+  for (int i = 1; i <= N; ++i) ydot.segment<3>(velocity_offset(i)) = F.col(i - 1) / node_mass(i);
 }
 
 Integrator::Rhs Tether::make_rhs() const {

@@ -65,12 +65,13 @@ Eigen::Vector3d Controller::path_direction(double s) const {
   return direction(phi0 + A * std::sin(s), beta0 - B * std::sin(s) * std::cos(s));
 }
 
-Controller::Output Controller::update(const Eigen::Vector3d& p, const Eigen::Vector3d& x_b, double r) {
+Controller::Output Controller::update(Memory& memory, const Eigen::Vector3d& p,
+                                      const Eigen::Vector3d& x_b, double r) const {
   const SpherePoint here = sphere_point(p);
   // 1. Progress along the path.
-  const double lo = memory_.started ? memory_.s - 0.2 : 0.0;
-  const double hi = memory_.started ? memory_.s + 1.0 : 2 * kPi;
-  const int n = memory_.started ? 121 : 361;
+  const double lo = memory.started ? memory.s - 0.2 : 0.0;
+  const double hi = memory.started ? memory.s + 1.0 : 2 * kPi;
+  const int n = memory.started ? 121 : 361;
   double best_s = lo, best_d = 1e300;
   for (int i = 0; i < n; ++i) {
     const double s = lo + (hi - lo) * i / (n - 1);
@@ -80,8 +81,8 @@ Controller::Output Controller::update(const Eigen::Vector3d& p, const Eigen::Vec
       best_s = s;
     }
   }
-  memory_.started = true;
-  memory_.s = best_s;
+  memory.started = true;
+  memory.s = best_s;
 
   Output out;
   out.s = best_s;

@@ -78,6 +78,14 @@ class KiteSystem {
   int state_size() const { return tether_.state_size() + 2; }
   int yaw_index() const { return tether_.state_size(); }
   int yaw_rate_index() const { return tether_.state_size() + 1; }
+  // psi [rad] and r [rad/s] of state y.
+  double yaw(const Eigen::VectorXd& y) const { return y(yaw_index()); }
+  double yaw_rate(const Eigen::VectorXd& y) const { return y(yaw_rate_index()); }
+  // The generalised velocity q = (v_{N-1}, v_N, r) of the added mass (header comment) at state
+  // y (v_0 = 0 for N = 1), and y with q changed by dq (its v_{N-1} part ignored for N = 1).
+  using GeneralisedVelocity = Eigen::Matrix<double, 7, 1>;
+  GeneralisedVelocity generalised_velocity(const Eigen::VectorXd& y) const;
+  void add_to_generalised_velocity(Eigen::VectorXd& y, const GeneralisedVelocity& dq) const;
 
   // The aerodynamic force (world frame, N) on the kite and its moment about y_b (N m), held
   // constant until the next call.

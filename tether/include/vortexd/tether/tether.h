@@ -76,9 +76,17 @@ class Tether {
   void set_external_force(const Eigen::Vector3d& f) { f_ext_ = f; }
   const Eigen::Vector3d& external_force() const { return f_ext_; }
 
-  // Node i in 0..N (0: the anchor, velocity zero).
+  // Node i in 0..N (0: the anchor, velocity zero). y may be longer than state_size() (the
+  // kite's state of kite.h starts with the tether's).
   Eigen::Vector3d position(const Eigen::VectorXd& y, int i) const;
   Eigen::Vector3d velocity(const Eigen::VectorXd& y, int i) const;
+  // Where node i (1..N; not checked) sits in y: its position at y[position_offset(i) + 0..2]
+  // and its velocity at y[velocity_offset(i) + 0..2] (x y z). The same offsets address the
+  // node's velocity and acceleration in ydot.
+  int position_offset(int i) const { return 3 * (i - 1); }
+  int velocity_offset(int i) const { return 3 * p_.segments + 3 * (i - 1); }
+  // Node i's velocity in y, writable. Throws std::out_of_range unless i is in 1..N.
+  Eigen::VectorBlock<Eigen::VectorXd, 3> mutable_velocity(Eigen::VectorXd& y, int i) const;
 
   // ydot = (velocities, accelerations). Throws std::invalid_argument on a wrong size.
   void rhs(double t, const Eigen::VectorXd& y, Eigen::VectorXd& ydot) const;

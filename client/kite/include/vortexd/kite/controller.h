@@ -23,8 +23,9 @@
 // 4. Steering: u = sat(steering_sign (r_d / G + K_r (r_d - r))), sat to [-1, 1], where G is
 //    the steady yaw rate per unit u (identified from open-loop steps, see README) and
 //    steering_sign = +1 if positive u yaws the kite positively.
-// The controller's memory is s*_prev (and whether it has started): save() / restore() keep it
-// for the co-simulation master's rollback.
+// The controller's memory is s*_prev (and whether it has started): a Controller::Memory value
+// that the caller owns and hands to update(), so that the co-simulation's rollback is a copy of
+// it. The Controller itself is immutable (path and gains) and may be shared between threads.
 #pragma once
 
 #include <Eigen/Core>
@@ -74,22 +75,23 @@ class Controller {
     double yaw_rate_demand = 0; ///< r_d, rad/s
     double cross_track = 0;  ///< great-circle distance to the path, rad
   };
-  /// One evaluation from the kite's position p (W), body axis x_b (W) and yaw rate r.
-  Output update(const Eigen::Vector3d& p, const Eigen::Vector3d& x_b, double r);
+  /// What the controller remembers from one evaluation to the next.
+  struct Memory {
+    bool started = false;  ///< false: the next evaluation searches the whole path
+    double s = 0;          ///< s*_prev, rad (unwrapped)
+  };
 
-  void save() { saved_ = memory_; }
-  void restore() { memory_ = saved_; }
+  /// One evaluation from the kite's position p (W), body axis x_b (W) and yaw rate r [rad/s];
+  /// updates `memory`.
+  Output update(Memory& memory, const Eigen::Vector3d& p, const Eigen::Vector3d& x_b,
+                double r) const;
+
   const PathSpec& path() const { return path_; }
   const ControllerGains& gains() const { return gains_; }
 
  private:
-  struct Memory {
-    bool started = false;
-    double s = 0;
-  };
   PathSpec path_;
   ControllerGains gains_;
-  Memory memory_, saved_;
 };
 
 }  // namespace vortexd::kite
