@@ -15,6 +15,8 @@ if(TARGET vortexd_client)
     src/steering_simulator.cpp
     src/aerodynamics_simulator.cpp
     src/kite_tether_simulator.cpp
+    src/summary.cpp
+    src/kite_csv.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/clark_y.cpp)
   add_library(vortexd::kite ALIAS vortexd_kite)
   target_include_directories(vortexd_kite PUBLIC

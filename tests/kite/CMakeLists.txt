@@ -1,3 +1,9 @@
+# vortexd-kite's summary figures and CSV columns (client/kite), no daemon needed.
+if(TARGET vortexd_kite)
+  add_executable(test_kite_summary test_kite_summary.cpp)
+  target_link_libraries(test_kite_summary PRIVATE vortexd::kite GTest::gtest_main)
+  gtest_discover_tests(test_kite_summary DISCOVERY_TIMEOUT 60)
+endif()
 # The kite co-simulation (client/kite) against the real daemon over localhost.
 if(TARGET vortexd AND TARGET vortexd_kite)
   add_executable(test_kite test_kite.cpp ${PROJECT_SOURCE_DIR}/tests/service/daemon_fixture.cpp)

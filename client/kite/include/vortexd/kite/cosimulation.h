@@ -12,9 +12,14 @@
 //      attachment point at t + h (world frame).
 //   3. Kite and tether: CVODE integrates the ODE from t to t + h with F_a and the yaw moment
 //      M_a . y_b held constant (the parasitic drag is part of the ODE).
-// A rejected step restores all three: the controller's memory, the session (SaveState taken
-// before the step, RestoreState) and CVODE (checkpoint (t, y), see cvode.h), so a run with
-// rejections gives the same trajectory as one without.
+// Each simulator is its own unit (src/steering_simulator.h, aerodynamics_simulator.h,
+// kite_tether_simulator.h) with a State value: what it carries from one step to the next. What
+// one hands the next within a step (the kite state y(t), u(t + h) and its rate, the load the
+// ODE holds over the step) is a Coupling value (src/coupling.h). A rejected step restores all
+// three: the steering State (the controller's memory, the actuator) by assignment, the session
+// (SaveState taken before the step, RestoreState) with the aerodynamics State, and CVODE
+// (checkpoint (t, y), see cvode.h) with the held load, so a run with rejections gives the same
+// trajectory as one without.
 // Added mass. The session's pressure contains the fluid's reaction to the kite's acceleration
 // (the -rho dmu/dt term): over step n it answers about -A (v_n - v_{n-1}) / h_n, with v the
 // velocities handed to SetState and A the added-mass matrix. Handing that to the ODE as an
@@ -39,6 +44,24 @@
 // iterated until the top segment's direction and the force agree. During hold_time seconds
 // the kite is held still (the ODE is not integrated) while the session's wake develops, so the
 // released kite does not first see the impulsive-start loss of lift.
+//
+// Parked start: why a panel::Solver in process, beside the session. The equilibrium needs the
+// steady force (Solver::solve_steady: a flat fixed wake of wake.steady_length spans along the
+// relative wind) at up to 40 attitudes, each without touching the session's state; the daemon's
+// RPCs have no steady solve (Step is unsteady: its answer at rest depends on the wake shed so
+// far, so no number of Step calls reproduces this force, and the start, hence the flight, would
+// change). It is used for nothing else: it gives the initial state y0 and the force the ODE
+// holds (and sample() shows) until the first step. Its aerodynamics are the session's: the
+// same mesh (build_kite of options.geometry, which to_body_spec sends to the session with the
+// same doubles: nodes, panels, trailing edges, reference values), the steering mode at u = 0
+// (no displacement), the same density, and the same solver options (panel::Options defaults,
+// which convert.cpp gives the session for every solver field the request leaves unset; the
+// request sets only threads, and results do not depend on the thread count). The session's
+// wake options (mode, row_length, max_rows) differ from the defaults used here, and a steady
+// solve reads none of them (row_length sets the core radius, which only the Marcov surface
+// velocity and the free-wake convection read). A SolveSteady RPC (the session solving a copy
+// of its state at given kinematics and returning the loads) would replace it: parked_force()
+// in cosimulation.cpp is the one call site.
 #pragma once
 
 #include <chrono>
