@@ -5,7 +5,9 @@
 // defaults (prescribed wake, 0.5 m rows, at most 40).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <numbers>
 #include <vector>
@@ -121,30 +123,51 @@ std::unique_ptr<Daemon> KiteCosim::daemon_;
 
 // KITE.md: the parked kite (u = 0) settles where tan(beta) = (L - m g) / D, L and D the
 // vertical and horizontal aerodynamic force (pressure plus parasitic drag), with the tension
-// |F - m g|; both within 5 %.
+// |F - m g| (README: elevation 77.08 deg against 77.92, 1.1% below it, tension 351.0 N against
+// 351.6 N). The elevation difference is the tether's sag: the top segment, which the kite's
+// force pulls on, lies along the balance of the top node (kite plus half a segment) to 0.05%.
 TEST_F(KiteCosim, ParkedKiteMatchesTheForceBalance) {
   vk::CosimOptions o = test_options();
   o.steering = vk::Steering::kParked;
   o.initial_elevation_deg = 65.0;
   o.start_at_equilibrium = false;  // start away from it, released at once
   o.hold_time = 0.0;
-  const auto v = run(*daemon_, o, 12.0);
-  const vk::Sample& s = v.back();
+  vortexd::client::Client client(client_options(*daemon_));
+  vk::Cosimulation sim(client, o);
+  sim.run_until(12.0);
+  const vk::Sample s = sim.sample();
   const double g = 9.81, m = 6.0;
   const Eigen::Vector3d F = s.aero_force + s.parasitic_drag;
   const double L = F.z(), D = F.x();
   const double beta_balance = std::atan((L - m * g) / D);
   const double tension_balance = std::hypot(L - m * g, D);
-  std::printf("parked: elevation %.3f deg (balance %.3f), tension %.1f N (balance %.1f), speed %.3f m/s\n",
-              s.elevation / kDeg, beta_balance / kDeg, s.tension_kite, tension_balance, s.velocity.norm());
-  EXPECT_LT(s.velocity.norm(), 0.3);  // settled
-  EXPECT_NEAR(s.elevation, beta_balance, 0.05 * beta_balance);
-  EXPECT_NEAR(s.tension_kite, tension_balance, 0.05 * tension_balance);
+  // The top segment and the balance of its node (mass node_mass(N): the kite and half a
+  // segment of line).
+  const vortexd::tether::Tether& line = sim.system().tether();
+  const int N = line.segments();
+  const Eigen::Vector3d top = line.position(sim.state(), N) - line.position(sim.state(), N - 1);
+  const double beta_top = std::atan2(top.z(), std::hypot(top.x(), top.y()));
+  const double beta_node = std::atan((L - line.node_mass(N) * g) / D);
+  std::printf("parked: elevation %.3f deg (balance %.3f, %.3f%%), tension %.1f N (balance %.1f, "
+              "%.3f%%), top segment %.4f deg (node balance %.4f, %.4f%%), speed %.3f m/s\n",
+              s.elevation / kDeg, beta_balance / kDeg,
+              100 * (s.elevation - beta_balance) / beta_balance, s.tension_kite, tension_balance,
+              100 * (s.tension_kite - tension_balance) / tension_balance, beta_top / kDeg,
+              beta_node / kDeg, 100 * (beta_top - beta_node) / beta_node, s.velocity.norm());
+  EXPECT_LT(s.velocity.norm(), 0.1);  // settled (0.06 m/s)
+  // Measured: -1.073%, -0.148%, -0.051%.
+  EXPECT_LT(s.elevation, beta_balance);  // the sag lowers the kite
+  EXPECT_NEAR(s.elevation, beta_balance, 0.012 * beta_balance);
+  EXPECT_NEAR(s.tension_kite, tension_balance, 0.002 * tension_balance);
+  EXPECT_NEAR(beta_top, beta_node, 0.001 * beta_node);
   EXPECT_GT(s.elevation, 65.0 * kDeg + 0.05);  // it did move to the balance (about 77 deg)
-  EXPECT_LT(std::abs(s.position.y()), 1e-3);
+  EXPECT_LT(std::abs(s.position.y()), 1e-8);   // symmetric (measured 2e-10 m)
 }
 
-// u -> -u gives the mirror image (y -> -y, yaw -> -yaw).
+// u -> -u gives the mirror image (y -> -y, yaw -> -yaw), step for step (README: over 3 s,
+// positions and yaw to 2e-7 of the final excursion, the kite tension to 4e-6). The two runs
+// differ by rounding only: the mesh is mirror symmetric, the sums are not taken in mirror
+// order.
 TEST_F(KiteCosim, OppositeSteeringMirrorsTheTrajectory) {
   vk::CosimOptions o = test_options();
   o.steering = vk::Steering::kConstant;
@@ -152,16 +175,25 @@ TEST_F(KiteCosim, OppositeSteeringMirrorsTheTrajectory) {
   const auto a = run(*daemon_, o, 3.0);
   o.constant_u = -0.4;
   const auto b = run(*daemon_, o, 3.0);
+  ASSERT_EQ(a.size(), b.size());
   const vk::Sample &sa = a.back(), &sb = b.back();
-  std::printf("mirror: end y %.6f / %.6f m, yaw %.6f / %.6f rad, steps %zu / %zu\n", sa.position.y(),
-              sb.position.y(), sa.yaw, sb.yaw, a.size(), b.size());
-  EXPECT_GT(std::abs(sa.position.y()), 2.0);  // it did turn away
-  const double scale = std::abs(sa.position.y());
-  EXPECT_NEAR(sa.position.y(), -sb.position.y(), 1e-3 * scale);
-  EXPECT_NEAR(sa.position.x(), sb.position.x(), 1e-3 * scale);
-  EXPECT_NEAR(sa.position.z(), sb.position.z(), 1e-3 * scale);
-  EXPECT_NEAR(sa.yaw, -sb.yaw, 1e-3 * std::abs(sa.yaw));
-  EXPECT_NEAR(sa.tension_kite, sb.tension_kite, 1e-3 * sa.tension_kite);
+  EXPECT_GT(std::abs(sa.position.y()), 2.0);  // it did turn away (9.4 m)
+  const double y_scale = std::abs(sa.position.y()), yaw_scale = std::abs(sa.yaw);
+  double position = 0, yaw = 0, tension = 0;  // the largest relative deviations
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].t, b[i].t) << i;
+    const Eigen::Vector3d mirrored(b[i].position.x(), -b[i].position.y(), b[i].position.z());
+    position = std::max(position, (a[i].position - mirrored).cwiseAbs().maxCoeff() / y_scale);
+    yaw = std::max(yaw, std::abs(a[i].yaw + b[i].yaw) / yaw_scale);
+    tension = std::max(tension, std::abs(a[i].tension_kite - b[i].tension_kite) / a[i].tension_kite);
+  }
+  std::printf("mirror: end y %.6f / %.6f m, yaw %.6f / %.6f rad, %zu steps; largest deviation: "
+              "position %.2e |y|, yaw %.2e |yaw|, tension %.2e\n",
+              sa.position.y(), sb.position.y(), sa.yaw, sb.yaw, a.size(), position, yaw, tension);
+  // Measured: 1.9e-7, 2.1e-7, 3.7e-6.
+  EXPECT_LT(position, 3e-7);
+  EXPECT_LT(yaw, 3e-7);
+  EXPECT_LT(tension, 5e-6);
 }
 
 // Halving h1 changes the mean tension and speed by less than 2 %.
