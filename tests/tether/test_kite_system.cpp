@@ -139,3 +139,51 @@ TEST(KiteSystem, RefusesASingularEffectiveMass) {
   B(3, 6) = std::nan("");
   EXPECT_THROW(s.set_added_mass(B), std::invalid_argument);
 }
+
+// The accessors of the state vector follow the layout of tether.h and kite.h: positions of
+// nodes 1..N, their velocities, then psi and r.
+TEST(KiteSystem, StateAccessorsFollowTheDocumentedLayout) {
+  const vt::KiteSystem s = make_system();
+  const vt::Tether& line = s.tether();
+  const int N = 10;
+  Eigen::VectorXd y = Eigen::VectorXd::LinSpaced(s.state_size(), 1.0, s.state_size());
+  for (int i = 1; i <= N; ++i) {
+    EXPECT_EQ(line.position_offset(i), 3 * (i - 1));
+    EXPECT_EQ(line.velocity_offset(i), 3 * N + 3 * (i - 1));
+    EXPECT_EQ(line.position(y, i), y.segment<3>(3 * (i - 1)));
+    EXPECT_EQ(line.velocity(y, i), y.segment<3>(3 * N + 3 * (i - 1)));
+  }
+  EXPECT_EQ(s.yaw(y), y(6 * N));
+  EXPECT_EQ(s.yaw_rate(y), y(6 * N + 1));
+  line.mutable_velocity(y, N) = Eigen::Vector3d(-1, -2, -3);
+  EXPECT_EQ(y.segment<3>(3 * N + 3 * (N - 1)), Eigen::Vector3d(-1, -2, -3));
+  EXPECT_THROW(line.mutable_velocity(y, 0), std::out_of_range);
+  EXPECT_THROW(line.mutable_velocity(y, N + 1), std::out_of_range);
+}
+
+// q = (v_{N-1}, v_N, r), and y changed by dq in exactly those components.
+TEST(KiteSystem, GeneralisedVelocityOfTheAddedMass) {
+  const vt::KiteSystem s = make_system();
+  const Eigen::VectorXd y0 = moving_state(s, 3);
+  const vt::KiteSystem::GeneralisedVelocity q = s.generalised_velocity(y0);
+  EXPECT_EQ(q.head<3>(), s.tether().velocity(y0, 9));
+  EXPECT_EQ(q.segment<3>(3), s.velocity(y0));
+  EXPECT_EQ(q(6), 0.7);
+  vt::KiteSystem::GeneralisedVelocity dq;
+  dq << 1, 2, 3, 4, 5, 6, 7;
+  Eigen::VectorXd y = y0;
+  s.add_to_generalised_velocity(y, dq);
+  EXPECT_NEAR((s.generalised_velocity(y) - q - dq).cwiseAbs().maxCoeff(), 0.0, 1e-14);
+  Eigen::VectorXd changed = y - y0;
+  changed.segment<6>(s.tether().velocity_offset(9)).setZero();
+  changed(s.yaw_rate_index()) = 0;
+  EXPECT_EQ(changed.cwiseAbs().maxCoeff(), 0.0);
+  // N = 1: node 0 is the anchor (v = 0), and the v_{N-1} part of dq is ignored.
+  const vt::KiteSystem one = make_system(1);
+  Eigen::VectorXd y1 = one.straight_state(40 * kDeg, 0.0, 100.0);
+  one.add_to_generalised_velocity(y1, dq);
+  const vt::KiteSystem::GeneralisedVelocity q1 = one.generalised_velocity(y1);
+  EXPECT_EQ(q1.head<3>(), Eigen::Vector3d::Zero());
+  EXPECT_EQ(q1.segment<3>(3), Eigen::Vector3d(4, 5, 6));
+  EXPECT_EQ(q1(6), 7.0);
+}
