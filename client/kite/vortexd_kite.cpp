@@ -9,8 +9,8 @@
 //
 // Exit status: 0 on success, 2 for a usage error, 1 for a runtime failure (an RPC error, a
 // CVODE failure, a daemon that does not start).
-#include <CLI/CLI.hpp>
 #include <unistd.h>
+#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -53,7 +53,8 @@ double seconds_since(Clock::time_point t0) {
 
 /// The command line: the program's own flags and the co-simulation's options.
 struct Flags {
-  std::string address, daemon_binary, out_dir = "kite-out", steering = "path", shape = "figure-eight";
+  std::string address, daemon_binary, out_dir = "kite-out";
+  std::string steering = "path", shape = "figure-eight";
   double t_end = 60.0, progress_every = 1.0;
   bool no_plots = false, quiet = false, free_wake = false;
   int solver_threads = 0;
@@ -62,36 +63,55 @@ struct Flags {
 };
 
 void add_program_flags(CLI::App& app, Flags& f) {
-  app.add_option("--address", f.address, "vortexd address host:port (default: start a local daemon)");
-  app.add_option("--daemon", f.daemon_binary, "vortexd binary for the local daemon (default: next to this program)");
-  app.add_option("--time", f.t_end, "simulated time, s")->check(CLI::PositiveNumber)->capture_default_str();
-  app.add_option("--out", f.out_dir, "output directory (kite.csv, summary.txt, PNG plots)")->capture_default_str();
+  app.add_option("--address", f.address,
+                 "vortexd address host:port (default: start a local daemon)");
+  app.add_option("--daemon", f.daemon_binary,
+                 "vortexd binary for the local daemon (default: next to this program)");
+  app.add_option("--time", f.t_end, "simulated time, s")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--out", f.out_dir, "output directory (kite.csv, summary.txt, PNG plots)")
+      ->capture_default_str();
   app.add_flag("--no-plots", f.no_plots, "do not run plot_kite.py");
   app.add_flag("--quiet", f.quiet, "no progress lines");
-  app.add_option("--progress", f.progress_every, "progress line every this many simulated seconds")->capture_default_str();
+  app.add_option("--progress", f.progress_every, "progress line every this many simulated seconds")
+      ->capture_default_str();
 }
 
 void add_steering_flags(CLI::App& app, Flags& f) {
   vk::CosimOptions& o = f.o;
   app.add_option("--steering", f.steering, "path | parked | constant")
-      ->check(CLI::IsMember({"path", "parked", "constant"}))->capture_default_str();
-  app.add_option("--u", o.constant_u, "steering input for --steering constant, [-1, 1]")->capture_default_str();
-  app.add_option("--path", f.shape, "figure-eight | circle")->check(CLI::IsMember({"figure-eight", "circle"}))->capture_default_str();
-  app.add_option("--path-elevation", o.path.centre_elevation_deg, "path centre elevation, deg")->capture_default_str();
-  app.add_option("--path-azimuth", o.path.centre_azimuth_deg, "path centre azimuth, deg")->capture_default_str();
-  app.add_option("--path-width", o.path.half_width_deg, "path half width in azimuth, deg")->capture_default_str();
-  app.add_option("--path-height", o.path.height_deg, "figure-eight height, deg")->capture_default_str();
-  app.add_option("--controller-start", o.controller_start, "controller engaged after this time, s")->capture_default_str();
-  app.add_option("--actuator-tau", o.actuator_time_constant, "steering actuator time constant, s")->capture_default_str();
-  app.add_option("--actuator-rate", o.actuator_max_rate, "steering actuator rate limit, 1/s")->capture_default_str();
+      ->check(CLI::IsMember({"path", "parked", "constant"}))
+      ->capture_default_str();
+  app.add_option("--u", o.constant_u, "steering input for --steering constant, [-1, 1]")
+      ->capture_default_str();
+  app.add_option("--path", f.shape, "figure-eight | circle")
+      ->check(CLI::IsMember({"figure-eight", "circle"}))
+      ->capture_default_str();
+  app.add_option("--path-elevation", o.path.centre_elevation_deg, "path centre elevation, deg")
+      ->capture_default_str();
+  app.add_option("--path-azimuth", o.path.centre_azimuth_deg, "path centre azimuth, deg")
+      ->capture_default_str();
+  app.add_option("--path-width", o.path.half_width_deg, "path half width in azimuth, deg")
+      ->capture_default_str();
+  app.add_option("--path-height", o.path.height_deg, "figure-eight height, deg")
+      ->capture_default_str();
+  app.add_option("--controller-start", o.controller_start, "controller engaged after this time, s")
+      ->capture_default_str();
+  app.add_option("--actuator-tau", o.actuator_time_constant, "steering actuator time constant, s")
+      ->capture_default_str();
+  app.add_option("--actuator-rate", o.actuator_max_rate, "steering actuator rate limit, 1/s")
+      ->capture_default_str();
   app.add_flag("--steering-rate", o.steering_rate,
                "hand the session the steering rate too (deformation velocity; see cosimulation.h)");
   app.add_option("--heading-gain", o.gains.heading_gain, "K_chi, 1/s")->capture_default_str();
   app.add_option("--max-yaw-rate", o.gains.max_yaw_rate, "r_max, rad/s")->capture_default_str();
-  app.add_option("--yaw-rate-per-u", o.gains.yaw_rate_per_u, "G, rad/s per unit u")->capture_default_str();
+  app.add_option("--yaw-rate-per-u", o.gains.yaw_rate_per_u, "G, rad/s per unit u")
+      ->capture_default_str();
   app.add_option("--yaw-rate-gain", o.gains.yaw_rate_gain, "K_r, s/rad")->capture_default_str();
   app.add_option("--steering-sign", o.gains.steering_sign, "+1 or -1")->capture_default_str();
-  app.add_option("--lookahead", o.gains.lookahead, "path parameter lookahead, rad")->capture_default_str();
+  app.add_option("--lookahead", o.gains.lookahead, "path parameter lookahead, rad")
+      ->capture_default_str();
 }
 
 void add_model_flags(CLI::App& app, Flags& f) {
@@ -100,27 +120,42 @@ void add_model_flags(CLI::App& app, Flags& f) {
   app.add_option("--h0", o.master.h0, "smallest step, s")->capture_default_str();
   app.add_option("--h1", o.master.h1, "largest step, s")->capture_default_str();
   app.add_option("--epsilon", o.master.epsilon, "linearity tolerance")->capture_default_str();
-  app.add_option("--doubling-period", o.master.doubling_period, "T_h, accepted steps")->capture_default_str();
+  app.add_option("--doubling-period", o.master.doubling_period, "T_h, accepted steps")
+      ->capture_default_str();
   app.add_option("--fixed-step", f.fixed_step, "fixed step size, s (no adaptation)");
   // Physics.
   app.add_option("--wind", o.tether.wind(0), "wind speed along +x, m/s")->capture_default_str();
   app.add_option("--segments", o.tether.segments, "tether segments N")->capture_default_str();
   app.add_option("--tether-length", o.tether.length, "tether length, m")->capture_default_str();
-  app.add_option("--cd0", o.kite.parasitic_drag_coefficient, "parasitic drag coefficient C_D0")->capture_default_str();
+  app.add_option("--cd0", o.kite.parasitic_drag_coefficient, "parasitic drag coefficient C_D0")
+      ->capture_default_str();
   app.add_option("--mass", o.kite.mass, "kite mass, kg")->capture_default_str();
-  app.add_option("--trim-pitch", o.geometry.trim_pitch_deg, "trim pitch, deg")->capture_default_str();
-  app.add_option("--steering-scale", o.geometry.steering_scale, "m of z_b per unit u at the trailing edge")->capture_default_str();
-  app.add_option("--elevation", o.initial_elevation_deg, "initial elevation, deg")->capture_default_str();
+  app.add_option("--trim-pitch", o.geometry.trim_pitch_deg, "trim pitch, deg")
+      ->capture_default_str();
+  app.add_option("--steering-scale", o.geometry.steering_scale,
+                 "m of z_b per unit u at the trailing edge")
+      ->capture_default_str();
+  app.add_option("--elevation", o.initial_elevation_deg, "initial elevation, deg")
+      ->capture_default_str();
   app.add_option("--azimuth", o.initial_azimuth_deg, "initial azimuth, deg")->capture_default_str();
-  app.add_option("--hold", o.hold_time, "kite held still while the wake develops, s")->capture_default_str();
+  app.add_option("--hold", o.hold_time, "kite held still while the wake develops, s")
+      ->capture_default_str();
   // Aerodynamics.
-  app.add_flag("--free-wake", f.free_wake, "free wake (convected by the local flow; default: by the wind only)");
-  app.add_option("--wake-rows", o.wake_max_rows, "wake rows kept before the far wake is merged")->capture_default_str();
-  app.add_option("--wake-row-length", o.wake_row_length, "wake row length, m (0: 0.1 mean chord)")->capture_default_str();
-  app.add_option("--added-mass-samples", o.added_mass_samples, "steering amplitudes at which the added mass is measured")->capture_default_str();
-  app.add_option("--added-mass-update", o.added_mass_update, "s between re-estimates of the added mass (0: once)")->capture_default_str();
-  app.add_option("--solver-threads", f.solver_threads,
-                 "panel-method threads (0: all cores for a local daemon, the daemon's default otherwise)")
+  app.add_flag("--free-wake", f.free_wake,
+               "free wake (convected by the local flow; default: by the wind only)");
+  app.add_option("--wake-rows", o.wake_max_rows, "wake rows kept before the far wake is merged")
+      ->capture_default_str();
+  app.add_option("--wake-row-length", o.wake_row_length, "wake row length, m (0: 0.1 mean chord)")
+      ->capture_default_str();
+  app.add_option("--added-mass-samples", o.added_mass_samples,
+                 "steering amplitudes at which the added mass is measured")
+      ->capture_default_str();
+  app.add_option("--added-mass-update", o.added_mass_update,
+                 "s between re-estimates of the added mass (0: once)")
+      ->capture_default_str();
+  app.add_option(
+         "--solver-threads", f.solver_threads,
+         "panel-method threads (0: all cores for a local daemon, the daemon's default otherwise)")
       ->capture_default_str();
 }
 
@@ -130,7 +165,8 @@ void finish_options(Flags& f) {
   if (f.steering == "parked") o.steering = vk::Steering::kParked;
   else if (f.steering == "constant") o.steering = vk::Steering::kConstant;
   else o.steering = vk::Steering::kPath;
-  o.path.shape = f.shape == "circle" ? vk::PathSpec::Shape::kCircle : vk::PathSpec::Shape::kFigureEight;
+  o.path.shape =
+      f.shape == "circle" ? vk::PathSpec::Shape::kCircle : vk::PathSpec::Shape::kFigureEight;
   if (f.fixed_step) {
     o.master.adaptive = false;
     o.master.fixed_step = *f.fixed_step;
@@ -147,21 +183,24 @@ std::unique_ptr<vortexd::client::LocalDaemon> start_local_daemon(Flags& f) {
   std::vector<std::string> args = {"--log-level", "warn"};
   // The local daemon serves this one session: give its solver every core (results do not
   // depend on the thread count; 12 s of flight on 2 cores: 3.2 -> 2.3 s per simulated s).
-  const int threads = f.solver_threads > 0 ? f.solver_threads
-                                           : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int threads = f.solver_threads > 0
+                          ? f.solver_threads
+                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   args.insert(args.end(), {"--solver-threads", std::to_string(threads)});
   vortexd::client::LocalDaemon::Options lo;
   lo.log_to_stderr = true;
   auto local = std::make_unique<vortexd::client::LocalDaemon>(f.daemon_binary, args, lo);
   f.address = local->address();
-  if (!f.quiet) std::cerr << "vortexd-kite: started " << f.daemon_binary << " on " << f.address << '\n';
+  if (!f.quiet)
+    std::cerr << "vortexd-kite: started " << f.daemon_binary << " on " << f.address << '\n';
   return local;
 }
 
 void print_setup(const vk::Cosimulation& sim, double setup_s) {
   std::cerr << "vortexd-kite: kite " << sim.mesh().surface.panel_count() << " panels, S_p "
-            << fmt("%.3f", sim.mesh().reference.area) << " m^2, b_p " << fmt("%.3f", sim.mesh().reference.span)
-            << " m, R " << fmt("%.4f", sim.mesh().arc_radius) << " m; session " << sim.session_id()
+            << fmt("%.3f", sim.mesh().reference.area) << " m^2, b_p "
+            << fmt("%.3f", sim.mesh().reference.span) << " m, R "
+            << fmt("%.4f", sim.mesh().arc_radius) << " m; session " << sim.session_id()
             << "; start at elevation "
             << fmt("%.2f", vk::sphere_point(sim.system().position(sim.state())).elevation / kDeg)
             << " deg (setup " << fmt("%.2f", setup_s) << " s)\n";
@@ -213,7 +252,8 @@ std::string fly(const Flags& f, vortexd::client::Client& client, const std::stri
 void plot(const std::string& csv_path, const std::string& out_dir) {
   const std::string script = vortexd::client::LocalDaemon::sibling_binary("plot_kite.py");
   const std::string cmd = "/usr/bin/python3 '" + script + "' '" + csv_path + "' '" + out_dir + "'";
-  if (std::system(cmd.c_str()) != 0) std::cerr << "vortexd-kite: warning: plotting failed (" << cmd << ")\n";
+  if (std::system(cmd.c_str()) != 0)
+    std::cerr << "vortexd-kite: warning: plotting failed (" << cmd << ")\n";
 }
 
 int run(Flags& f) {

@@ -32,8 +32,8 @@ class AerodynamicsSimulator final : public cosim::Simulator {
 
   /// Everything the simulator carries from one step to the next, besides the session.
   struct State {
-    client::Loads loads;            ///< the session's answer of the last step (W, at t + h)
-    std::uint32_t iterations = 0;   ///< BiCGSTAB iterations of the last step
+    client::Loads loads;           ///< the session's answer of the last step (W, at t + h)
+    std::uint32_t iterations = 0;  ///< BiCGSTAB iterations of the last step
     /// q = (v_{N-1}, v_N, r) (tether/kite.h) of the kinematics handed to the last step.
     GeneralisedVelocity q_previous = GeneralisedVelocity::Zero();
   };

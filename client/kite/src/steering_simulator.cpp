@@ -5,8 +5,8 @@
 
 namespace vortexd::kite::detail {
 
-SteeringSimulator::SteeringSimulator(const CosimOptions& options,
-                                     const tether::KiteSystem& system, Coupling& coupling)
+SteeringSimulator::SteeringSimulator(const CosimOptions& options, const tether::KiteSystem& system,
+                                     Coupling& coupling)
     : options_(options),
       system_(system),
       coupling_(coupling),

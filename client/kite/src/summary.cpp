@@ -29,8 +29,8 @@ double FlightStatistics::mean(double sum) const {
 }
 
 void FlightStatistics::add(const Sample& s) {
-  if (!std::isnan(last_s_) && std::floor(s.path_s / (2 * std::numbers::pi)) >
-                                  std::floor(last_s_ / (2 * std::numbers::pi)))
+  if (!std::isnan(last_s_) &&
+      std::floor(s.path_s / (2 * std::numbers::pi)) > std::floor(last_s_ / (2 * std::numbers::pi)))
     lap_times_.push_back(s.t);
   last_s_ = s.path_s;
   if (s.t <= from_) return;

@@ -7,11 +7,13 @@
 //      evaluated on the kite state at t; the steering actuator (a rate-limited first-order lag,
 //      CosimOptions) advances from u(t) to u(t + h), and the session gets the shape u(t + h).
 //   2. Aerodynamics: SetState(pose, velocity, angular velocity omega of kite.h at t, steering
-//      amplitude u(t + h), and its rate when steering_rate is on), then Step(h): the session moves the kite rigidly over the step, sheds
-//      and convects the wake and answers the pressure force F_a and the moment about the
-//      attachment point at t + h (world frame).
-//   3. Kite and tether: CVODE integrates the ODE from t to t + h with F_a and the yaw moment
-//      M_a . y_b held constant (the parasitic drag is part of the ODE).
+//      amplitude u(t + h), and its rate when steering_rate is on), then Step(h): the session
+//      moves the kite rigidly over the step, sheds and convects the wake and answers the
+//      pressure force F_a and the moment M_a about the attachment point at t + h (world
+//      frame). The ODE gets F_a and the yaw moment M_a . y_b, with the added-mass reaction put
+//      back (see "Added mass" below), and the added-mass matrix.
+//   3. Kite and tether: CVODE integrates the ODE from t to t + h with that load held constant
+//      (the parasitic drag is part of the ODE).
 // Each simulator is its own unit (src/steering_simulator.h, aerodynamics_simulator.h,
 // kite_tether_simulator.h) with a State value: what it carries from one step to the next. What
 // one hands the next within a step (the kite state y(t), u(t + h) and its rate, the load the
@@ -48,20 +50,21 @@
 // Parked start: why a panel::Solver in process, beside the session. The equilibrium needs the
 // steady force (Solver::solve_steady: a flat fixed wake of wake.steady_length spans along the
 // relative wind) at up to 40 attitudes, each without touching the session's state; the daemon's
-// RPCs have no steady solve (Step is unsteady: its answer at rest depends on the wake shed so
-// far, so no number of Step calls reproduces this force, and the start, hence the flight, would
-// change). It is used for nothing else: it gives the initial state y0 and the force the ODE
-// holds (and sample() shows) until the first step. Its aerodynamics are the session's: the
-// same mesh (build_kite of options.geometry, which to_body_spec sends to the session with the
-// same doubles: nodes, panels, trailing edges, reference values), the steering mode at u = 0
-// (no displacement), the same density, and the same solver options (panel::Options defaults,
-// which convert.cpp gives the session for every solver field the request leaves unset; the
-// request sets only threads, and results do not depend on the thread count). The session's
-// wake options (mode, row_length, max_rows) differ from the defaults used here, and a steady
-// solve reads none of them (row_length sets the core radius, which only the Marcov surface
-// velocity and the free-wake convection read). A SolveSteady RPC (the session solving a copy
-// of its state at given kinematics and returning the loads) would replace it: parked_force()
-// in cosimulation.cpp is the one call site.
+// RPCs have no steady solve. Step is unsteady: its answer at rest depends on the wake shed so far,
+// at most wake_max_rows rows (20 m) where the steady wake is 200 spans long, so Step calls (each
+// rolled back) would give another force, hence another start and another flight. It is used for
+// nothing else: it gives the initial state y0 and the force the ODE holds (and sample() shows)
+// until the first step. Its aerodynamic model is the session's: the same mesh (build_kite of
+// options.geometry, which to_body_spec sends to the session with the same doubles: nodes, panels,
+// trailing edges, reference values), the shape at u = 0 (the body here has no steering mode; the
+// session's at amplitude 0 is the same shape), the same density, and the same solver options
+// (panel::Options defaults, which convert.cpp gives the session for every solver field the request
+// leaves unset; the request sets only threads, and results do not depend on the thread count). The
+// session's wake options (mode, row_length, max_rows) differ from the defaults used here, and a
+// steady solve reads none of them (row_length sets the core radius, which only the Marcov surface
+// velocity and the free-wake convection read). A SolveSteady RPC (the session solving a copy of its
+// state at given kinematics and returning the loads) would replace it: parked_force() in
+// cosimulation.cpp is the one call site.
 #pragma once
 
 #include <chrono>

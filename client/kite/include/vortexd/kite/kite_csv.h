@@ -20,10 +20,10 @@
 namespace vortexd::kite {
 
 struct CsvColumn {
-  const char* name;                   ///< header text
-  const char* unit;                   ///< "m", "m/s", "deg", "1" (dimensionless), ...
-  double (*value)(const Sample& s);   ///< the value written for s
-  bool integer = false;               ///< written as an integer (a count)
+  const char* name;                  ///< header text
+  const char* unit;                  ///< "m", "m/s", "deg", "1" (dimensionless), ...
+  double (*value)(const Sample& s);  ///< the value written for s
+  bool integer = false;              ///< written as an integer (a count)
 };
 
 /// The columns of kite.csv, in order.

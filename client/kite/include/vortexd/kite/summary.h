@@ -47,7 +47,7 @@ class FlightStatistics {
   double mean_drag() const { return mean(drag_); }
   double mean_apparent_speed() const { return mean(apparent_); }
   double lift_over_drag() const { return lift_ / drag_; }
-  double max_cross_track() const { return max_cross_track_; }  ///< rad; 0 when empty
+  double max_cross_track() const { return max_cross_track_; }          ///< rad; 0 when empty
   const std::vector<double>& lap_times() const { return lap_times_; }  ///< lap starts, s
 
  private:
@@ -76,8 +76,7 @@ struct LoydFigures {
 
 /// Loyd's figures (header comment) for the statistics s, wind speed v_w (m/s), density
 /// (kg/m^3) and reference area (m^2).
-LoydFigures loyd_figures(const FlightStatistics& s, double wind_speed, double density,
-                         double area);
+LoydFigures loyd_figures(const FlightStatistics& s, double wind_speed, double density, double area);
 
 /// What summary.txt reports besides the flight statistics.
 struct RunReport {
