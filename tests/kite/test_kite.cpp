@@ -196,8 +196,9 @@ TEST_F(KiteCosim, OppositeSteeringMirrorsTheTrajectory) {
   EXPECT_LT(tension, 5e-6);
 }
 
-// Halving h1 changes the mean tension and speed by less than 2 %.
-TEST_F(KiteCosim, HalvingTheLargestStepChangesMeansByLessThanTwoPercent) {
+// Halving h1 changes the mean tension and speed by less than 0.25 % (README: 0.13 % and
+// 0.17 %).
+TEST_F(KiteCosim, HalvingTheLargestStepChangesMeansByLessThanAQuarterPercent) {
   vk::CosimOptions o = test_options();
   o.steering = vk::Steering::kConstant;
   o.constant_u = 0.4;
@@ -211,8 +212,9 @@ TEST_F(KiteCosim, HalvingTheLargestStepChangesMeansByLessThanTwoPercent) {
   std::printf("h1 5e-3 / 2.5e-3: mean tension %.2f / %.2f N (%.3f%%), mean speed %.4f / %.4f m/s (%.3f%%)\n",
               ta, tb, 100 * (tb - ta) / ta, va, vb, 100 * (vb - va) / va);
   EXPECT_GT(va, 3.0);  // it flies
-  EXPECT_LT(std::abs(tb - ta) / ta, 0.02);
-  EXPECT_LT(std::abs(vb - va) / va, 0.02);
+  // Measured: -0.132 %, -0.170 %.
+  EXPECT_LT(std::abs(tb - ta) / ta, 0.0025);
+  EXPECT_LT(std::abs(vb - va) / va, 0.0025);
 }
 
 // A run in which every step is first rejected once (all three simulators restored) gives the
