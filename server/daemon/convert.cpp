@@ -11,6 +11,7 @@
 
 #include "vortexd/panel/airfoil.h"
 #include "vortexd/panel/body.h"
+#include "vortexd/panel/format.h"
 #include "vortexd/panel/options.h"
 #include "vortexd/panel/surface.h"
 #include "vortexd/panel/wing.h"
@@ -25,12 +26,8 @@ using session::SessionError;
 
 // ---- error helpers ---------------------------------------------------------------------------
 
-/// Shortest round-trip text of a double ("-1", "0.25", "nan", "inf").
-std::string num(double v) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+/// The formatter of every number in a message (shortest round trip, panel/format.h).
+std::string num(double v) { return panel::format_number(v); }
 
 [[noreturn]] void invalid(const std::string& message) {
   throw SessionError(Code::kInvalidArgument, message);
@@ -426,30 +423,28 @@ session::BodySetup body(const v1::BodySpec& b, const std::string& path, PanelBud
   return out;
 }
 
-panel::Options options(const v1::CreateSessionRequest& r, const session::Limits& limits) {
+// Conversion only: proto defaults (0 = the engine's default) and types. The engine's rules are
+// Options::validate()'s and the session limits (and the default thread count) the session's,
+// both checked in Session's constructor.
+panel::Options options(const v1::CreateSessionRequest& r) {
   panel::Options o;
-  if (r.density() != 0.0) o.density = positive(r.density(), "density");
+  if (r.density() != 0.0) o.density = r.density();
 
   const auto& s = r.solver();
   o.solver.linear_solver = linear_solver(s.linear_solver(), "solver.linear_solver");
-  if (s.tolerance() != 0.0) o.solver.tolerance = positive(s.tolerance(), "solver.tolerance");
+  if (s.tolerance() != 0.0) o.solver.tolerance = s.tolerance();
   if (s.max_iterations() != 0) o.solver.max_iterations = count(s.max_iterations(), "solver.max_iterations", INT_MAX);
+  // Any negative value means 0 (exact): a non-finite one must be refused here, before it maps.
   const double far = finite(s.far_field_ratio(), "solver.far_field_ratio");
   o.solver.far_field_ratio = far == 0.0 ? 5.0 : far < 0.0 ? 0.0 : far;
   o.solver.surface_velocity = surface_velocity(s.surface_velocity(), "solver.surface_velocity");
-  o.solver.threads = s.threads() != 0 ? count(s.threads(), "solver.threads", 1024) : limits.solver_threads;
+  o.solver.threads = count(s.threads(), "solver.threads", INT_MAX);  // 0: the session's default
 
   const auto& w = r.wake();
   o.wake.mode = wake_mode(w.mode(), "wake.mode");
-  o.wake.row_length = non_negative(w.row_length(), "wake.row_length", "0.1 x mean chord");
+  o.wake.row_length = w.row_length();
   if (w.max_rows() != 0) o.wake.max_rows = count(w.max_rows(), "wake.max_rows", INT_MAX);
-  o.wake.core_radius = non_negative(w.core_radius(), "wake.core_radius", "0.25 x row_length");
-
-  try {
-    o.validate();
-  } catch (const std::exception& e) {
-    invalid(e.what());
-  }
+  o.wake.core_radius = w.core_radius();
   return o;
 }
 
@@ -460,7 +455,7 @@ panel::Options options(const v1::CreateSessionRequest& r, const session::Limits&
 session::SessionSetup to_setup(const v1::CreateSessionRequest& request, const session::Limits& limits) {
   session::SessionSetup setup;
   setup.label = request.label();
-  setup.options = options(request, limits);
+  setup.options = options(request);
   if (request.bodies_size() == 0) invalid("bodies is empty: a session needs at least one body");
   PanelBudget budget;
   budget.max = static_cast<std::uint64_t>(std::max(limits.max_panels_per_session, 0));

@@ -5,10 +5,13 @@
 // - Units SI, frames as in the proto (world W, body B); nothing is rescaled on the way.
 // - Every error of a request conversion throws session::SessionError with Code::kInvalidArgument
 //   and a message that starts with the field path of the request
-//   ("bodies[0].surfaces[1].wing.span = -1: must be > 0"). That covers non-finite numbers in any
-//   double of the request, indices out of range in a mesh, unknown enum values, and the
-//   std::invalid_argument / std::runtime_error / GeometryError of the engine's builders
-//   (prefixed with the path of the message they came from).
+//   ("bodies[0].surfaces[1].wing.span = -1: must be > 0"). That covers non-finite numbers in the
+//   doubles of bodies and modes, indices out of range in a mesh, unknown enum values, counts
+//   that do not fit an int, and the std::invalid_argument / std::runtime_error / GeometryError
+//   of the engine's builders (prefixed with the path of the message they came from).
+// - Options are converted, not validated: the engine's rules (Options::validate) and the
+//   session's limits are checked once, by the Session constructor, whose kInvalidArgument
+//   message is "options: " and the field ("options: wake.row_length = -1: must be >= 0 ...").
 // - The one exception: a parametric wing whose panel count alone would exceed
 //   Limits::max_panels_per_session is refused with Code::kResourceExhausted before it is built
 //   (a few bytes of request must not allocate gigabytes).
@@ -19,8 +22,8 @@
 //   that wing; a body without wings needs area > 0 (chord and span default to 1 m, the moment
 //   point to the origin); lift_axis (0, 0, 1), span_axis (0, 1, 0), normalised.
 //   Options: density 1.225, tolerance 1e-10, max_iterations 20000, far_field_ratio 5 (negative:
-//   0 = exact everywhere), threads = Limits::solver_threads, wake max_rows 100; row_length and
-//   core_radius 0 stay 0 (the engine's automatic values).
+//   0 = exact everywhere), wake max_rows 100; threads, row_length and core_radius 0 stay 0 (the
+//   session's default thread count Limits::solver_threads, the engine's automatic values).
 // - Modes: displacement with exactly the body's node count (surfaces' nodes concatenated), split
 //   per surface; or (displacement empty) steering_scale != 0 for a body made only of wings:
 //   displacement (0, steering_scale * x_b, 0) with x_b = panel::chordwise_fractions().

@@ -11,6 +11,15 @@ set(VORTEXD_PANEL_SOURCES
   src/vtk.cpp
   src/wake.cpp
   src/velocity_field.cpp
+  src/format.cpp
+  src/options.cpp
+  src/engine.cpp
+  src/body_cache.cpp
+  src/preconditioner.cpp
+  src/assembly.cpp
+  src/linear_solve.cpp
+  src/surface_pressure.cpp
+  src/workspace.cpp
   src/solver.cpp
   src/loads.cpp
 )

@@ -3,12 +3,11 @@
 #include "vortexd/session/session.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
-#include <limits>
 #include <set>
 #include <utility>
 
+#include "vortexd/panel/format.h"
 #include "vortexd/panel/surface.h"
 #include "vortexd/session/record.h"
 #include "vortexd/session/store.h"
@@ -20,12 +19,8 @@ namespace {
 [[noreturn]] void fail(Code code, const std::string& message) { throw SessionError(code, message); }
 [[noreturn]] void invalid(const std::string& message) { fail(Code::kInvalidArgument, message); }
 
-// Shortest representation that reads back to the same double.
-std::string num(double v) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+// The formatter of every number in a message (shortest round trip, format.h).
+std::string num(double v) { return panel::format_number(v); }
 
 // (built by appending: GCC 12 warns falsely (-Wrestrict) on "literal" + std::string&&)
 std::string vec(const Vector3& v) {
@@ -213,10 +208,14 @@ Session::Session(std::string id, SessionSetup setup, const Limits& limits)
     }
   }
 
-  // 2. Options, with the daemon's default thread count.
+  // 2. Options: the daemon's default thread count (here only), the session's limit on it, then
+  // the engine's rules.
   panel::Options options = std::move(setup.options);
   if (options.solver.threads == 0 && limits.solver_threads > 0)
     options.solver.threads = limits.solver_threads;
+  if (options.solver.threads > limits.max_solver_threads)
+    invalid("options: solver.threads = " + std::to_string(options.solver.threads) +
+            ": must be <= max_solver_threads = " + std::to_string(limits.max_solver_threads));
   try {
     options.validate();
   } catch (const std::invalid_argument& e) {
@@ -256,6 +255,7 @@ Session::Session(std::string id, SessionSetup setup, const Limits& limits)
   } catch (const std::invalid_argument& e) {
     invalid(std::string("options: ") + e.what());
   }
+  workspace_.emplace(solver_->make_workspace());
   now_.state = solver_->initial_state();
   setups_ = std::move(setup.bodies);  // the bodies were moved into the model; modes stay here
   now_.amplitudes.resize(setups_.size());
@@ -307,29 +307,13 @@ void Session::check_snapshot(const Snapshot& s, const std::string& what) const {
   auto lost = [&](const std::string& message) {
     fail(Code::kDataLoss, "session '" + id_ + "': the stored " + what + " does not fit the model: " + message);
   };
+  // The engine checks everything of the panel State it reads (bodies, wakes, results); the rest
+  // is the session's.
   try {
     solver_->check(s.state);
   } catch (const std::invalid_argument& e) {
     lost(e.what());
   }
-  const auto& topos = m.wakes();
-  if (!s.state.wakes.empty()) {
-    for (std::size_t w = 0; w < topos.size(); ++w) {
-      const panel::WakeState& wk = s.state.wakes[w];
-      const auto slots = static_cast<int>(topos[w].slot_node.size());
-      if (wk.slots == 0 && wk.nodes.empty() && wk.strength.empty()) continue;
-      if (wk.slots != slots || wk.nodes.size() % static_cast<std::size_t>(slots) != 0 || wk.nodes.size() < static_cast<std::size_t>(slots))
-        lost("wakes[" + std::to_string(w) + "]: node grid does not match the trailing edge");
-      if (wk.strength.size() != static_cast<std::size_t>(wk.rows()) * topos[w].segment_slots.size())
-        lost("wakes[" + std::to_string(w) + "]: strengths do not match the rows");
-    }
-  }
-  const auto n = static_cast<Eigen::Index>(m.panel_count());
-  for (const auto* v : {&s.state.doublet, &s.state.source, &s.state.dphi_dt, &s.state.pressure})
-    if (v->size() != 0 && v->size() != n) lost("per-panel arrays of the wrong size");
-  if (!s.state.surface_velocity.empty() && s.state.surface_velocity.size() != static_cast<std::size_t>(n))
-    lost("surface velocities of the wrong size");
-  if (s.state.solved && s.state.pressure.size() != n) lost("a solved state without pressures");
   if (s.state.step_index < 0) lost("negative step index");
   if (s.amplitudes.size() != setups_.size()) lost("mode amplitudes for the wrong number of bodies");
   for (std::size_t b = 0; b < setups_.size(); ++b)
@@ -463,13 +447,22 @@ StepResult Session::step(double dt, std::uint64_t expected_index,
     fail(Code::kAborted, message);
   }
 
-  check_travel(dt);
+  double max_step = 0.0;
+  try {
+    max_step = solver_->max_step(now_.state);
+  } catch (const std::invalid_argument& e) {
+    fail(Code::kInternal, std::string("the session's state: ") + e.what());
+  }
+  if (!(dt <= max_step))
+    invalid("dt = " + num(dt) + ": more than the engine's max_step = " + num(max_step) +
+            " s from the session's state (the wake would travel more than " +
+            num(panel::kMaxStepTravelRows) + " wake rows in one step): take smaller steps");
 
   if (cancel && cancel()) fail(Code::kCancelled, "step cancelled before it started");
   panel::State next = now_.state;
   panel::SolveSummary summary;
   try {
-    summary = solver_->step(next, dt, cancel);
+    summary = solver_->step(*workspace_, next, dt, cancel);
   } catch (const panel::Cancelled& e) {
     fail(Code::kCancelled, e.what());
   } catch (const std::invalid_argument& e) {
@@ -491,34 +484,6 @@ StepResult Session::step(double dt, std::uint64_t expected_index,
   now_ = std::move(committed);
   publish();
   return result;
-}
-
-// The engine cuts the Kutta row into rows of row_length in one go, so a step whose travel is
-// absurdly many rows long would allocate without bound (found by tests/fuzz: dt = 1e189). The
-// kinematic estimate (wind plus each body's speed at its farthest node, twice for the induced
-// velocity of a free wake) must stay below kMaxRowsPerStep rows of the shortest row length.
-void Session::check_travel(double dt) const {
-  constexpr double kMaxRowsPerStep = 10000;
-  const panel::Model& m = model();
-  if (m.wakes().empty()) return;
-  const panel::State& st = now_.state;
-  double speed = st.wind.norm();
-  for (std::size_t b = 0; b < m.bodies().size(); ++b) {
-    const panel::BodyState& bs = st.bodies[b];
-    double radius = 0.0;
-    for (std::size_t s = 0; s < m.bodies()[b].surfaces.size(); ++s)
-      for (const auto& x : bs.surface_nodes.empty() ? m.bodies()[b].surfaces[s].nodes() : bs.surface_nodes[s])
-        radius = std::max(radius, x.norm());
-    speed = std::max(speed, st.wind.norm() + bs.velocity.norm() + bs.angular_velocity.norm() * radius);
-  }
-  double row = std::numeric_limits<double>::infinity();
-  for (const auto& topo : m.wakes())
-    row = std::min(row, solver_->options().wake.row_length > 0 ? solver_->options().wake.row_length
-                                                               : 0.1 * topo.mean_chord);
-  const double travel = 2.0 * speed * dt;
-  if (!(travel <= kMaxRowsPerStep * row))
-    invalid("dt = " + num(dt) + ": the wake would travel about " + num(travel) + " m in one step, more than " +
-            num(kMaxRowsPerStep) + " wake rows of " + num(row) + " m: take smaller steps");
 }
 
 LoadsResult Session::loads(const std::map<std::string, Vector3>& moment_points) const {
@@ -647,7 +612,7 @@ std::size_t state_bytes(const panel::State& s) {
 }  // namespace
 
 void Session::publish() {
-  // The estimate: the solver's per-body influence cache (doublet and source blocks and the LU
+  // The estimate: the workspace's per-body influence cache (doublet and source blocks and the LU
   // of the doublet block, n_b^2 doubles each), the state and every checkpoint's state.
   std::size_t bytes = state_bytes(now_.state);
   for (const auto& [cp, s] : checkpoints_) bytes += state_bytes(s.state);

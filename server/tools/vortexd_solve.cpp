@@ -1,7 +1,7 @@
 // vortexd-solve: steady polars of a lofted wing or a Gmsh mesh with the panel engine.
 //
-// One Solver serves the whole angle-of-attack sweep, so the body-on-body influence matrix is
-// assembled once; each angle only changes the wind (and the fixed wake that follows it).
+// One Solver and one Workspace serve the whole angle-of-attack sweep, so the body-on-body
+// influence matrix is assembled once; each angle only changes the wind (and the fixed wake).
 //
 // Streams: stdout carries nothing but the CSV (one header line, one row per angle); everything
 // meant for a human (setup summary, one progress line per angle, warnings, errors) goes to stderr.
@@ -461,6 +461,7 @@ bool write_wake_vtk(const std::string& path, const vp::Model& model, const vp::S
 int run(const Setup& setup) {
   auto model = std::make_shared<const vp::Model>(std::vector<vp::Body>{setup.body});
   vp::Solver solver(model, setup.options);
+  vp::Workspace workspace = solver.make_workspace();
   vp::State state = solver.initial_state();
   const vp::ReferenceValues& ref = model->bodies()[0].reference;
 
@@ -495,7 +496,7 @@ int run(const Setup& setup) {
     const auto t0 = std::chrono::steady_clock::now();
     const double a = alpha * kDeg;
     state.wind = setup.speed * Vector3(std::cos(a) * std::cos(b), -std::sin(b), std::sin(a) * std::cos(b));
-    const vp::SolveSummary summary = solver.solve_steady(state);
+    const vp::SolveSummary summary = solver.solve_steady(workspace, state);
     const vp::BodyLoads loads = vp::compute_loads(*model, state, setup.options.density).at(0);
     std::printf("%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", alpha, loads.CL(), loads.CD(), loads.CY(),
                 loads.Cl(), loads.Cm(), loads.Cn(), loads.CDi_trefftz);

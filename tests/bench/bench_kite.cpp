@@ -56,6 +56,7 @@ void BM_KiteStep(benchmark::State& st) {
   o.wake.row_length = 0.5;
   o.wake.max_rows = 40;
   const vp::Solver solver(model, o);
+  vp::Workspace ws = solver.make_workspace();
   vp::State s = solver.initial_state();
   const double a = 8.0 * M_PI / 180.0;
   s.wind = vp::Vector3(20.0, 0.0, 0.0);
@@ -66,11 +67,11 @@ void BM_KiteStep(benchmark::State& st) {
   s.bodies[0].pose.attitude = Eigen::Quaterniond(R);
   s.bodies[0].surface_nodes = {deformed(0.3)};
   long k = 0;
-  for (; k < 220; ++k) solver.step(s, kDt);
+  for (; k < 220; ++k) solver.step(ws, s, kDt);
   std::vector<double> iters, asm_ms, solve_ms, wake_ms;
   for (auto _ : st) {
     if (deforming) s.bodies[0].surface_nodes = {deformed(0.3 + 0.02 * std::sin(0.7 * double(k)))};
-    const vp::SolveSummary r = solver.step(s, kDt);
+    const vp::SolveSummary r = solver.step(ws, s, kDt);
     ++k;
     if (!r.converged) st.SkipWithError(("not converged: " + r.message).c_str());
     iters.push_back(r.iterations);

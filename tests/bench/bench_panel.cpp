@@ -98,11 +98,12 @@ void BM_UnsteadyFirst50Steps(benchmark::State& st) {
   options.wake.row_length = 0.3;
   options.wake.max_rows = 100;
   vp::Solver solver(wing_model(), options);
+  vp::Workspace ws = solver.make_workspace();
   double rows = 0;
   for (auto _ : st) {
     vp::State state = solver.initial_state();
     state.wind = wind_at(10.0);
-    for (int k = 0; k < 50; ++k) require_converged(st, solver.step(state, 0.01));
+    for (int k = 0; k < 50; ++k) require_converged(st, solver.step(ws, state, 0.01));
     rows = state.wakes[0].rows();
     benchmark::DoNotOptimize(state.pressure.data());
   }
@@ -121,8 +122,9 @@ void BM_SteadyCold(benchmark::State& st) {
   for (auto _ : st) {
     vp::Solver solver(model, options);  // empty caches: the assembly is part of every solve
     vp::State state = solver.initial_state();
+    vp::Workspace ws = solver.make_workspace();
     state.wind = wind_at(10.0);
-    const vp::SolveSummary s = solver.solve_steady(state);
+    const vp::SolveSummary s = solver.solve_steady(ws, state);
     require_converged(st, s);
     solver_iterations += s.iterations;
     benchmark::DoNotOptimize(state.pressure.data());
@@ -141,15 +143,16 @@ void BM_SteadyWarm(benchmark::State& st) {
   const int threads = static_cast<int>(st.range(0));
   const auto model = wing_model();
   vp::Solver solver(model, steady_options(threads));
+  vp::Workspace ws = solver.make_workspace();
   vp::State state = solver.initial_state();
   state.wind = wind_at(8.0);
-  require_converged(st, solver.solve_steady(state));  // warms the cache, outside the timing
+  require_converged(st, solver.solve_steady(ws, state));  // warms the cache, outside the timing
   double solver_iterations = 0, assembly = 0, solve = 0;
   bool ten = true;
   for (auto _ : st) {
     state.wind = wind_at(ten ? 10.0 : 8.0);
     ten = !ten;
-    const vp::SolveSummary s = solver.solve_steady(state);
+    const vp::SolveSummary s = solver.solve_steady(ws, state);
     require_converged(st, s);
     solver_iterations += s.iterations;
     assembly += s.assembly_seconds;
@@ -183,45 +186,54 @@ const Prepared& prepared_state(int rows) {
   auto it = prepared.find(rows);
   if (it != prepared.end()) return it->second;
   vp::Solver solver(wing_model(), unsteady_options(rows, 0));
+  vp::Workspace ws = solver.make_workspace();
   vp::State state = solver.initial_state();
   state.wind = wind_at(10.0);
   int k = 0;
   for (; state.wakes.empty() || state.wakes[0].rows() < rows; ++k) {
     if (k > 10 * rows) throw std::runtime_error("wake did not reach " + std::to_string(rows) + " rows");
-    const vp::SolveSummary s = solver.step(state, kDt);
+    const vp::SolveSummary s = solver.step(ws, state, kDt);
     if (!s.converged) throw std::runtime_error("preparation step failed: " + s.message);
   }
   return prepared.emplace(rows, Prepared{std::move(state), k}).first->second;
 }
 
-// One Solver per (rows, threads), kept across repetitions, its body cache warmed by one step on
-// a copy of the prepared state (outside the timing).
-const vp::Solver& warm_solver(int rows, int threads) {
+// One Solver and Workspace per (rows, threads), kept across repetitions, the body cache warmed
+// by one step on a copy of the prepared state (outside the timing).
+struct Warm {
+  vp::Solver solver;
+  vp::Workspace ws;
+};
+
+Warm& warm_solver(int rows, int threads) {
   static std::mutex mutex;
-  static std::map<std::pair<int, int>, vp::Solver> solvers;
+  static std::map<std::pair<int, int>, Warm> solvers;
   std::lock_guard<std::mutex> lock(mutex);
   const auto key = std::make_pair(rows, threads);
   auto it = solvers.find(key);
   if (it != solvers.end()) return it->second;
   vp::Solver solver(wing_model(), unsteady_options(rows, threads));
+  vp::Workspace ws = solver.make_workspace();
   vp::State warm = prepared_state(rows).state;
-  const vp::SolveSummary s = solver.step(warm, kDt);
+  const vp::SolveSummary s = solver.step(ws, warm, kDt);
   if (!s.converged) throw std::runtime_error("warm-up step failed: " + s.message);
-  return solvers.emplace(key, std::move(solver)).first->second;
+  return solvers.emplace(key, Warm{std::move(solver), std::move(ws)}).first->second;
 }
 
 void BM_UnsteadyStep(benchmark::State& st) {
   const int rows = static_cast<int>(st.range(0));
   const int threads = static_cast<int>(st.range(1));
   const Prepared& prepared = prepared_state(rows);
-  const vp::Solver& solver = warm_solver(rows, threads);
+  Warm& warm = warm_solver(rows, threads);
+  const vp::Solver& solver = warm.solver;
+  vp::Workspace& ws = warm.ws;
   double solver_iterations = 0, assembly = 0, solve = 0, wake = 0;
   int wake_rows = 0, wake_panels = 0;
   for (auto _ : st) {
     st.PauseTiming();
     vp::State state = prepared.state;  // every iteration takes the same step
     st.ResumeTiming();
-    const vp::SolveSummary s = solver.step(state, kDt);
+    const vp::SolveSummary s = solver.step(ws, state, kDt);
     st.PauseTiming();
     require_converged(st, s);
     solver_iterations += s.iterations;

@@ -186,9 +186,10 @@ void BM_Step(benchmark::State& st, const Case& c) {
   options.wake.max_rows = kMaxRows;
   const auto model = model_of(c);
   vp::Solver solver(model, options);
+  vp::Workspace ws = solver.make_workspace();
   vp::State state = solver.initial_state();
   state.wind = wind_of(c);
-  for (int k = 0; k < kWarmupSteps; ++k) solver.step(state, c.warmup_dt);
+  for (int k = 0; k < kWarmupSteps; ++k) solver.step(ws, state, c.warmup_dt);
   if (state.wakes.at(0).rows() < kMaxRows) {
     st.SkipWithError("the warm-up did not reach max_rows");
     return;
@@ -229,7 +230,7 @@ void BM_Step(benchmark::State& st, const Case& c) {
   request.set_dt(kDt);
   for (auto _ : st) {
     const auto t0 = Clock::now();
-    const vp::SolveSummary summary = solver.step(state, kDt);
+    const vp::SolveSummary summary = solver.step(ws, state, kDt);
     loads = vp::compute_loads(*model, state, options.density);
     const auto t1 = Clock::now();
     request.set_step_index(index);

@@ -19,9 +19,10 @@ int main(int argc, char** argv) {
   body.reference.area = spec.span * spec.root_chord;
   auto model = std::make_shared<const Model>(std::vector<Body>{body});
   const Solver solver(model, Options{});
+  Workspace workspace = solver.make_workspace();
   State s = solver.initial_state();
   s.wind = Vector3(30.0, 0.0, 3.0);
-  solver.solve_steady(s);
+  solver.solve_steady(workspace, s);
   const BodyLoads l = compute_loads(*model, s, 1.225)[0];
   std::printf("CL %.4f\n", l.CL());
   if (!(l.CL() > 0.3 && l.CL() < 0.6)) return 1;

@@ -65,14 +65,15 @@ inline std::shared_ptr<const Model> model_of(Body body) {
   return std::make_shared<const Model>(std::vector<Body>{std::move(body)});
 }
 
-/// Steady loads of body 0 at each angle of attack (deg).
+/// Steady loads of body 0 at each angle of attack (deg), with a workspace of its own.
 inline std::vector<BodyLoads> steady_polar(const Solver& solver, const std::vector<double>& alpha_deg,
                                            double speed) {
   std::vector<BodyLoads> out;
+  Workspace workspace = solver.make_workspace();
   State state = solver.initial_state();
   for (double a : alpha_deg) {
     state.wind = wind_at(speed, a * kDeg);
-    solver.solve_steady(state);
+    solver.solve_steady(workspace, state);
     out.push_back(compute_loads(solver.model(), state, solver.options().density)[0]);
   }
   return out;

@@ -110,14 +110,15 @@ TEST(BadGeometry, IndicesOutOfRangeAreNamed) {
 
 TEST(BadGeometry, DeformedNodesAreCheckedByTheSolver) {
   Solver solver(model_of(validation_wing(8, 4)), Options{});
+  Workspace ws = solver.make_workspace();
   State s = solver.initial_state();
   s.wind = wind_at(10, 0.05);
   s.bodies[0].surface_nodes = {solver.model().bodies()[0].surfaces[0].nodes()};
   s.bodies[0].surface_nodes[0][17].z() = std::numeric_limits<double>::infinity();
-  const std::string m = message_of<std::invalid_argument>([&] { solver.solve_steady(s); });
+  const std::string m = message_of<std::invalid_argument>([&] { solver.solve_steady(ws, s); });
   EXPECT_NE(m.find("surface_nodes[0][17]"), std::string::npos) << m;
   s.bodies[0].surface_nodes[0].pop_back();
-  const std::string n = message_of<std::invalid_argument>([&] { solver.step(s, 0.01); });
+  const std::string n = message_of<std::invalid_argument>([&] { solver.step(ws, s, 0.01); });
   EXPECT_NE(n.find("expected"), std::string::npos) << n;
 }
 
@@ -127,7 +128,14 @@ TEST(BadOptions, EachFieldIsNamedWithTheValueGiven) {
     mutate(o);
     return message_of<std::invalid_argument>([&] { o.validate(); });
   };
-  EXPECT_EQ(msg([](Options& o) { o.density = -1; }), "density = -1: must be > 0");
+  EXPECT_EQ(msg([](Options& o) { o.density = -1; }), "density = -1: must be > 0 and finite");
+  // The value given, all of its digits (format.h), not 6 significant ones.
+  EXPECT_EQ(msg([](Options& o) { o.density = -0.1234567891; }),
+            "density = -0.1234567891: must be > 0 and finite");
+  EXPECT_EQ(msg([](Options& o) { o.wake.row_length = -1e-300; }),
+            "wake.row_length = -1e-300: must be >= 0 and finite (0 = 0.1 x mean chord)");
+  EXPECT_EQ(msg([](Options& o) { o.density = std::numeric_limits<double>::infinity(); }),
+            "density = inf: must be > 0 and finite");
   EXPECT_NE(msg([](Options& o) { o.wake.row_length = -2; }).find("wake.row_length = -2"),
             std::string::npos);
   EXPECT_NE(msg([](Options& o) { o.wake.max_rows = 1; }).find("wake.max_rows = 1"),

@@ -34,6 +34,7 @@ TEST(Deformation, PlungeAsDeformationEqualsRigidPlunge) {
   Options options;
   options.wake.mode = WakeMode::kPrescribed;
   Solver solver(model, options);
+  Workspace ws = solver.make_workspace();
   const std::vector<Vector3>& rest = model->bodies()[0].surfaces[0].nodes();
   const double amplitude = 0.05, omega = 2 * std::numbers::pi * 2.0, dt = 0.01;  // |z'| <= 0.63 m/s
   auto z = [&](int k) { return amplitude * std::sin(omega * k * dt); };
@@ -41,7 +42,7 @@ TEST(Deformation, PlungeAsDeformationEqualsRigidPlunge) {
   State rigid = solver.initial_state();
   rigid.wind = wind_at(10.0, 4.0 * kDeg);
   State deformed = rigid, quasi_static = rigid;  // quasi_static: the shape without its rate
-  for (State* s : {&rigid, &deformed, &quasi_static}) solver.solve_steady(*s);
+  for (State* s : {&rigid, &deformed, &quasi_static}) solver.solve_steady(ws, *s);
 
   double worst = 0.0, control = 0.0;
   for (int k = 0; k < 25; ++k) {
@@ -52,9 +53,9 @@ TEST(Deformation, PlungeAsDeformationEqualsRigidPlunge) {
       s->bodies[0].surface_nodes = {shifted(rest, Vector3(0, 0, z(k + 1)))};
     deformed.bodies[0].surface_node_velocities = {
         std::vector<Vector3>(rest.size(), Vector3(0, 0, rate))};
-    solver.step(rigid, dt);
-    solver.step(deformed, dt);
-    solver.step(quasi_static, dt);
+    solver.step(ws, rigid, dt);
+    solver.step(ws, deformed, dt);
+    solver.step(ws, quasi_static, dt);
     const Vector3 f = compute_loads(*model, rigid, kRho)[0].force;
     const Vector3 fd = compute_loads(*model, deformed, kRho)[0].force;
     const Vector3 fq = compute_loads(*model, quasi_static, kRho)[0].force;
@@ -85,11 +86,12 @@ BreathingErrors breathing_sphere(int n, double rate0, double acceleration) {
   body.reference.chord = body.reference.span = 2 * r0;
   const auto model = model_of(std::move(body));
   Solver solver(model, Options{});
+  Workspace ws = solver.make_workspace();
   const std::vector<Vector3>& rest = model->bodies()[0].surfaces[0].nodes();
   auto radius = [&](double t) { return r0 + rate0 * t + 0.5 * acceleration * t * t; };
   auto rate = [&](double t) { return rate0 + acceleration * t; };
   State s = solver.initial_state();  // still air
-  solver.solve_steady(s);
+  solver.solve_steady(ws, s);
   const double dt = 5e-3;
   BreathingErrors e;
   for (int k = 1; k <= 80; ++k) {
@@ -101,7 +103,7 @@ BreathingErrors breathing_sphere(int n, double rate0, double acceleration) {
     }
     s.bodies[0].surface_nodes = {nodes};
     s.bodies[0].surface_node_velocities = {velocities};
-    solver.step(s, dt);
+    solver.step(ws, s, dt);
     if (k < 8) continue;
     const double expected = kRho * (radius(t) * acceleration + 1.5 * rate(t) * rate(t));
     e.mean = std::max(e.mean, std::abs(s.pressure.mean() - expected) / expected);
@@ -135,16 +137,17 @@ TEST(Deformation, BreathingSphereMatchesRayleighPressure) {
 TEST(Deformation, NodeVelocitiesOfTheWrongShapeAreRefused) {
   const auto model = model_of(validation_wing(8, 4));
   Solver solver(model, Options{});
+  Workspace ws = solver.make_workspace();
   State s = solver.initial_state();
   s.wind = wind_at(10.0, 2.0 * kDeg);
   const std::size_t n = model->bodies()[0].surfaces[0].node_count();
   s.bodies[0].surface_node_velocities = {std::vector<Vector3>(n - 1, Vector3::Zero())};
-  EXPECT_THROW(solver.solve_steady(s), std::invalid_argument);
+  EXPECT_THROW(solver.solve_steady(ws, s), std::invalid_argument);
   s.bodies[0].surface_node_velocities = {std::vector<Vector3>(n, Vector3::Zero())};
   s.bodies[0].surface_node_velocities[0][3].x() = std::nan("");
-  EXPECT_THROW(solver.solve_steady(s), std::invalid_argument);
+  EXPECT_THROW(solver.solve_steady(ws, s), std::invalid_argument);
   s.bodies[0].surface_node_velocities = {std::vector<Vector3>(n, Vector3::Zero()), {}};
-  EXPECT_THROW(solver.solve_steady(s), std::invalid_argument);
+  EXPECT_THROW(solver.solve_steady(ws, s), std::invalid_argument);
   s.bodies[0].surface_node_velocities = {std::vector<Vector3>(n, Vector3::Zero())};
-  EXPECT_NO_THROW(solver.solve_steady(s));
+  EXPECT_NO_THROW(solver.solve_steady(ws, s));
 }

@@ -59,20 +59,21 @@ TEST(Invariance, TranslatingBodyInStillAirEqualsWindPastFixedBody) {
     Options options;
     options.wake.mode = mode;
     Solver solver(model_of(body_of(asymmetric_wing())), options);
+    Workspace work = solver.make_workspace();
     const Vector3 v = wind_at(25.0, 7.0 * kDeg) + Vector3(0, 2.0, 0);
     State wind = solver.initial_state(), moving = solver.initial_state();
     wind.wind = v;
     moving.bodies[0].velocity = -v;
     moving.bodies[0].pose.position = Vector3(3.0, -2.0, 1.0);  // anywhere
     State ws = wind, ms = moving;
-    solver.solve_steady(ws);
-    solver.solve_steady(ms);
+    solver.solve_steady(work, ws);
+    solver.solve_steady(work, ms);
     expect_same_coefficients(compute_loads(solver.model(), ws, 1.225)[0],
                              compute_loads(solver.model(), ms, 1.225)[0], 1e-9);
     for (int k = 0; k < 12; ++k) {
       const double dt = k % 3 == 0 ? 1e-4 : 0.01;
-      solver.step(wind, dt);
-      solver.step(moving, dt);
+      solver.step(work, wind, dt);
+      solver.step(work, moving, dt);
       const auto a = compute_loads(solver.model(), wind, 1.225)[0];
       const auto b = compute_loads(solver.model(), moving, 1.225)[0];
       expect_same_coefficients(a, b, 1e-7);
@@ -84,14 +85,15 @@ TEST(Invariance, TranslatingBodyInStillAirEqualsWindPastFixedBody) {
 TEST(Invariance, RotatingTheWholeSceneLeavesCoefficientsUnchanged) {
   Options options;
   Solver solver(model_of(body_of(asymmetric_wing())), options);
+  Workspace ws = solver.make_workspace();
   const Eigen::Quaterniond q(Eigen::AngleAxisd(0.7, Vector3(0.3, -1.0, 2.0).normalized()));
   const Vector3 v = wind_at(25.0, 7.0 * kDeg) + Vector3(0, 2.0, 0);
   State plain = solver.initial_state(), rotated = solver.initial_state();
   plain.wind = v;
   rotated.wind = q * v;
   rotated.bodies[0].pose.attitude = q;
-  solver.solve_steady(plain);
-  solver.solve_steady(rotated);
+  solver.solve_steady(ws, plain);
+  solver.solve_steady(ws, rotated);
   const auto a = compute_loads(solver.model(), plain, 1.225)[0];
   const auto b = compute_loads(solver.model(), rotated, 1.225)[0];
   expect_same_coefficients(a, b, 1e-9);
@@ -101,8 +103,8 @@ TEST(Invariance, RotatingTheWholeSceneLeavesCoefficientsUnchanged) {
   plain.bodies[0].angular_velocity = Vector3(0.0, 0.0, 0.3);
   rotated.bodies[0].angular_velocity = q * Vector3(0.0, 0.0, 0.3);
   for (int k = 0; k < 8; ++k) {
-    solver.step(plain, 0.01);
-    solver.step(rotated, 0.01);
+    solver.step(ws, plain, 0.01);
+    solver.step(ws, rotated, 0.01);
   }
   expect_same_coefficients(compute_loads(solver.model(), plain, 1.225)[0],
                            compute_loads(solver.model(), rotated, 1.225)[0], 1e-8);
@@ -115,9 +117,11 @@ TEST(Invariance, MirroredWingGivesMirroredLoads) {
   options.solver.tolerance = 1e-14;
   const Surface wing = asymmetric_wing();
   Solver right(model_of(body_of(wing)), options);
+  Workspace right_ws = right.make_workspace();
   Body mirror_body = body_of(mirrored(wing));
   mirror_body.reference.moment_point.y() = -mirror_body.reference.moment_point.y();
   Solver left(model_of(mirror_body), options);
+  Workspace left_ws = left.make_workspace();
   Vector3 v = wind_at(25.0, 7.0 * kDeg) + Vector3(0, 3.0, 0);
   Vector3 v_mirror = v;
   v_mirror.y() = -v.y();
@@ -126,11 +130,11 @@ TEST(Invariance, MirroredWingGivesMirroredLoads) {
   b.wind = v_mirror;
   for (int k = 0; k < 6; ++k) {
     if (k == 0) {
-      right.solve_steady(a);
-      left.solve_steady(b);
+      right.solve_steady(right_ws, a);
+      left.solve_steady(left_ws, b);
     } else {
-      right.step(a, 0.01);
-      left.step(b, 0.01);
+      right.step(right_ws, a, 0.01);
+      left.step(left_ws, b, 0.01);
     }
     const auto la = compute_loads(right.model(), a, 1.225)[0];
     const auto lb = compute_loads(left.model(), b, 1.225)[0];

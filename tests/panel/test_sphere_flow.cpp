@@ -29,10 +29,11 @@ SphereResult solve_sphere(int n, SurfaceVelocity method, LinearSolver linear = L
   options.solver.surface_velocity = method;
   options.solver.linear_solver = linear;
   Solver solver(model, options);
+  Workspace ws = solver.make_workspace();
   State state = solver.initial_state();
   const Vector3 dir = Vector3(1, 0.3, -0.2).normalized();  // not aligned with the mesh
   state.wind = speed * dir;
-  const SolveSummary summary = solver.solve_steady(state);
+  const SolveSummary summary = solver.solve_steady(ws, state);
   EXPECT_TRUE(summary.converged) << summary.message;
   const Eigen::VectorXd cp = pressure_coefficients(*model, state, rho);
   SphereResult r;

@@ -277,6 +277,7 @@ struct Engine {
       : model(std::make_shared<const vp::Model>(std::vector<vp::Body>{std::move(body)})),
         options(make_options(density, threads)),
         solver(model, options),
+        workspace(solver.make_workspace()),
         state(solver.initial_state()) {
     state.wind = wind;
   }
@@ -287,13 +288,14 @@ struct Engine {
     return o;
   }
   std::vector<vp::BodyLoads> step(double dt) {
-    const vp::SolveSummary s = solver.step(state, dt);
+    const vp::SolveSummary s = solver.step(workspace, state, dt);
     EXPECT_TRUE(s.converged) << s.message;
     return vp::compute_loads(*model, state, options.density);
   }
   std::shared_ptr<const vp::Model> model;
   vp::Options options;
   vp::Solver solver;
+  vp::Workspace workspace;
   vp::State state;
 };
 

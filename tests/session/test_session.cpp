@@ -225,6 +225,7 @@ TEST(Session, StepIsBitIdenticalToTheSolverDrivenDirectly) {
   panel::Options options = test_options();
   options.solver.threads = 1;  // results do not depend on the thread count
   const panel::Solver solver(fx::model_of(small_wing()), options);
+  panel::Workspace ws = solver.make_workspace();
   panel::State state = solver.initial_state();
   const StateUpdate u = flight();
   state.wind = *u.wind;
@@ -234,7 +235,7 @@ TEST(Session, StepIsBitIdenticalToTheSolverDrivenDirectly) {
 
   for (std::uint64_t k = 0; k < 4; ++k) {
     const StepResult r = s->step(kDt, k);
-    solver.step(state, kDt);
+    solver.step(ws, state, kDt);
     const auto direct = panel::compute_loads(solver.model(), state, options.density);
     EXPECT_EQ(r.loads[0].force, direct[0].force) << "step " << k;
     EXPECT_EQ(r.loads[0].moment, direct[0].moment) << "step " << k;

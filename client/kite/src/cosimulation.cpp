@@ -365,6 +365,7 @@ Cosimulation::Equilibrium Cosimulation::parked_equilibrium(const CosimOptions& o
   panel::Options po;
   po.density = o.density;
   const panel::Solver solver(model, po);
+  panel::Workspace workspace = solver.make_workspace();
   const tether::Tether& line = sys.tether();
 
   Equilibrium eq;
@@ -377,7 +378,7 @@ Cosimulation::Equilibrium Cosimulation::parked_equilibrium(const CosimOptions& o
     s.wind = line.params().wind;
     s.bodies[0].pose.position = sys.position(eq.state);
     s.bodies[0].pose.attitude = Eigen::Quaterniond(f.R).normalized();
-    solver.solve_steady(s);
+    solver.solve_steady(workspace, s);
     eq.aero_force = panel::compute_loads(*model, s, o.density).at(0).force;
     // The kite at rest: the node sees the aerodynamic force, the parasitic drag and (inside the
     // tether model) gravity on the node mass.

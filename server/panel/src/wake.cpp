@@ -1,8 +1,9 @@
 #include "vortexd/panel/wake.h"
 
+#include "vortexd/panel/format.h"
+
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -78,10 +79,10 @@ int cut_kutta_row(WakeState& wake, const WakeTopology& topo, double row_length) 
   if (length < 2.0 * row_length) return 0;
   const double rows = std::floor(length / row_length);
   if (!(rows <= kMaxKuttaCutRows)) {  // also NaN / inf; checked before the cast to int
-    std::ostringstream msg;
-    msg << "cut_kutta_row: the Kutta row (" << length << " m) would be cut into " << rows
-        << " rows of " << row_length << " m, more than " << kMaxKuttaCutRows;
-    throw std::invalid_argument(msg.str());
+    throw std::invalid_argument("cut_kutta_row: the Kutta row (" + format_number(length) +
+                                " m) would be cut into " + format_number(rows) + " rows of " +
+                                format_number(row_length) + " m, more than " +
+                                format_number(kMaxKuttaCutRows));
   }
   const int m = static_cast<int>(rows);
   const int S = wake.slots;

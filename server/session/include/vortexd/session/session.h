@@ -74,7 +74,8 @@ struct Limits {
   int max_wake_panels = 200000;   ///< wake.max_rows * segments must not exceed it
   int max_saved_states = 16;      ///< per session
   int max_message_bytes = 64 << 20;
-  int solver_threads = 0;         ///< default Options::solver.threads for new sessions
+  int solver_threads = 0;         ///< default Options::solver.threads for new sessions (for 0)
+  int max_solver_threads = 1024;  ///< Options::solver.threads of a session must not exceed it
   int max_sessions_per_owner = 0; ///< 0 = only max_sessions
 };
 
@@ -166,9 +167,11 @@ class Store;
 class Session {
  public:
   /// Builds the model (validating every surface), the solver and the initial state (t = 0, bodies
-  /// at the origin at rest, no wind). Throws SessionError kInvalidArgument (bad geometry,
-  /// options, modes of the wrong size, duplicate body names) or kResourceExhausted (panels,
-  /// wake panels over the limits).
+  /// at the origin at rest, no wind). Options::solver.threads 0 becomes Limits::solver_threads
+  /// (when > 0): the one place the daemon's default applies. Throws SessionError
+  /// kInvalidArgument (bad geometry, options: "options: " and Options::validate()'s message,
+  /// solver.threads over Limits::max_solver_threads, modes of the wrong size, duplicate body
+  /// names) or kResourceExhausted (panels, wake panels over the limits).
   Session(std::string id, SessionSetup setup, const Limits& limits);
 
   const std::string& id() const { return id_; }
@@ -182,8 +185,9 @@ class Session {
   /// "unknown body 'x'", "unknown mode 'u' of body 'kite'", non-finite values, node count.
   void set_state(const StateUpdate& update);
 
-  /// See the header comment. kInvalidArgument for dt <= 0 or non-finite, or so large that the
-  /// wake would travel more than 10000 wake rows in one step; kAborted for an index
+  /// See the header comment. kInvalidArgument for dt <= 0 or non-finite, or above the engine's
+  /// panel::Solver::max_step from the current state (a wake travel of more than
+  /// panel::kMaxStepTravelRows rows in one step); kAborted for an index
   /// mismatch; kCancelled if cancel() turns true before the step commits; kInternal if the
   /// solver fails. moment_points: per body name, W; others use the body's default.
   StepResult step(double dt, std::uint64_t expected_index,
@@ -224,7 +228,6 @@ class Session {
   using Snapshot = SessionSnapshot;
   void check_snapshot(const Snapshot& s, const std::string& what) const;
   Info info_of(const Snapshot& s, int saved_states) const;
-  void check_travel(double dt) const;
   /// Writes a mutation to the store (no-op without one) before the caller commits it.
   void persist(const Snapshot* now, const Snapshot* now_after, const std::string* add_id,
                std::vector<std::string> drop, std::uint64_t counter, int saved_after);
@@ -233,6 +236,7 @@ class Session {
   Limits limits_;
   std::vector<BodySetup> setups_;  ///< modes per body (bodies themselves live in the model)
   std::unique_ptr<panel::Solver> solver_;
+  std::optional<panel::Workspace> workspace_;  ///< the solver's caches, used under mutex()
   Snapshot now_;
   std::deque<std::pair<std::string, Snapshot>> checkpoints_;
   std::uint64_t checkpoint_counter_ = 0;

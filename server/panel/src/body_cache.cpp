@@ -1,0 +1,176 @@
+#include "body_cache.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+namespace vortexd::panel::detail {
+
+// Surface-gradient weights of one body, from its body-frame panels: grad(mu)_i =
+// sum_k weight_k (mu_{neighbour_k} - mu_i), in (l, m) components. Neighbours are the panels that
+// share a node with panel i, reached around that node without crossing a trailing edge (the
+// doublet jumps there). A linear least-squares fit over that vertex stencil is second-order
+// accurate on regular meshes (the stencil is symmetric) and stays well conditioned on the
+// strongly stretched panels of a wing; a quadratic fit was tried and is not.
+std::vector<Gradient> gradient_weights(const Model& model, int b,
+                                       const std::vector<PanelData>& panels,
+                                       const std::vector<Vector3>& l, const std::vector<Vector3>& m) {
+  const Body& body = model.bodies()[b];
+  std::vector<Gradient> out;
+  for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
+    const Surface& surface = body.surfaces[s];
+    const int base = model.offset(b, static_cast<int>(s)) - model.body_begin(b);
+    const int np = static_cast<int>(surface.panel_count());
+    // Panels around each node, split into fans that do not cross a trailing edge.
+    std::vector<std::vector<int>> around(surface.node_count());
+    for (int i = 0; i < np; ++i)
+      for (int k = 0; k < surface.corner_count(i); ++k) around[surface.panels()[i][k]].push_back(i);
+    std::vector<std::vector<int>> stencil(np);
+    for (std::size_t v = 0; v < around.size(); ++v) {
+      const auto& fan = around[v];
+      std::vector<int> comp(fan.size());
+      for (std::size_t a = 0; a < fan.size(); ++a) comp[a] = static_cast<int>(a);
+      std::function<int(int)> find = [&](int x) { return comp[x] == x ? x : comp[x] = find(comp[x]); };
+      for (std::size_t a = 0; a < fan.size(); ++a)
+        for (int k = 0; k < surface.corner_count(fan[a]); ++k) {
+          const int j = surface.neighbour(fan[a], k);
+          if (j < 0 || surface.is_trailing_edge_pair(fan[a], j)) continue;
+          const auto it = std::find(fan.begin(), fan.end(), j);
+          if (it != fan.end()) comp[find(static_cast<int>(a))] = find(static_cast<int>(it - fan.begin()));
+        }
+      for (std::size_t a = 0; a < fan.size(); ++a)
+        for (std::size_t c = 0; c < fan.size(); ++c)
+          if (a != c && find(static_cast<int>(a)) == find(static_cast<int>(c)))
+            stencil[fan[a]].push_back(fan[c]);
+    }
+    for (int i = 0; i < np; ++i) {
+      auto& st = stencil[i];
+      std::sort(st.begin(), st.end());
+      st.erase(std::unique(st.begin(), st.end()), st.end());
+      Gradient g;
+      const int gi = base + i;
+      const int k = static_cast<int>(st.size());
+      const double h = std::max(panels[gi].diameter, 1e-300);
+      
+      Eigen::MatrixXd M(k, 2);
+      for (int r = 0; r < k; ++r) {
+        // Unfold the neighbour into the tangent plane, keeping its distance: on a curved
+        // surface (a leading edge) plain projection would shorten it and inflate the gradient.
+        const Vector3 dx = (panels[base + st[r]].centroid - panels[gi].centroid) / h;
+        double x = dx.dot(l[gi]), y = dx.dot(m[gi]);
+        const double planar = std::hypot(x, y);
+        if (planar > 0) {
+          x *= dx.norm() / planar;
+          y *= dx.norm() / planar;
+        }
+        M(r, 0) = x;
+        M(r, 1) = y;
+      }
+      if (k >= 2) {
+        Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(M);
+        if (cod.rank() == 2) {
+          const Eigen::MatrixXd pinv = cod.pseudoInverse();
+          for (int r = 0; r < k; ++r) {
+            g.neighbour.push_back(base + st[r]);
+            g.weight.emplace_back(pinv(0, r) / h, pinv(1, r) / h);
+          }
+        }
+      }
+      out.push_back(std::move(g));
+    }
+  }
+  return out;
+}
+
+void update_caches(const Context& ctx, const State& state) {
+  const auto& bodies = ctx.model.bodies();
+  const bool marcov = ctx.options.solver.surface_velocity == SurfaceVelocity::kMarcov;
+  for (std::size_t b = 0; b < bodies.size(); ++b) {
+    BodyCache& c = ctx.cache[b];
+    std::vector<std::vector<Vector3>> nodes;
+    for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s)
+      nodes.push_back(surface_nodes(bodies[b], state.bodies[b], static_cast<int>(s)));
+    if (c.valid && c.nodes == nodes && (!marcov || c.Vdl.size() > 0)) continue;
+    build_body_cache(ctx, b, std::move(nodes), c);
+  }
+}
+
+void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector<Vector3>> nodes,
+                      BodyCache& c) {
+  const auto& bodies = ctx.model.bodies();
+  const bool marcov = ctx.options.solver.surface_velocity == SurfaceVelocity::kMarcov;
+  const double ffr = ctx.options.solver.far_field_ratio;
+  {
+    std::vector<PanelData> panels;
+    for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s)
+      for (std::size_t i = 0; i < bodies[b].surfaces[s].panel_count(); ++i)
+        panels.push_back(panel_of(bodies[b].surfaces[s], nodes[s], static_cast<int>(i),
+                                  Eigen::Isometry3d::Identity()));
+    const int n = static_cast<int>(panels.size());
+    // Tangent frames: l along the first edge, projected onto the panel; m = n x l.
+    std::vector<Vector3>& l = c.l;
+    std::vector<Vector3>& m = c.m;
+    l.resize(n);
+    m.resize(n);
+    for (int i = 0; i < n; ++i) {
+      Vector3 e = panels[i].corner[1] - panels[i].corner[0];
+      e -= e.dot(panels[i].normal) * panels[i].normal;
+      l[i] = e.norm() > 0 ? Vector3(e.normalized()) : panels[i].normal.unitOrthogonal();
+      m[i] = panels[i].normal.cross(l[i]);
+    }
+    resize_huge(c.D, n, n);
+    resize_huge(c.S, n, n);
+    if (marcov) {
+      c.Vdl.resize(n, n);
+      c.Vdm.resize(n, n);
+      c.Vsl.resize(n, n);
+      c.Vsm.resize(n, n);
+    } else {
+      c.Vdl.resize(0, 0);
+      c.Vdm.resize(0, 0);
+      c.Vsl.resize(0, 0);
+      c.Vsm.resize(0, 0);
+    }
+    // Column-major storage: fill column j (source panel) for all rows i in one task.
+#pragma omp parallel for schedule(dynamic, 8) if (ctx.threads > 1) num_threads(ctx.threads)
+    for (int j = 0; j < n; ++j) {
+      const PanelData& pj = panels[j];
+      for (int i = 0; i < n; ++i) {
+        const Vector3& x = panels[i].centroid;
+        double s, d;
+        source_doublet_potential(pj, x, ffr, &s, &d);
+        if (i == j) d = 0.0;  // set below from the closed-surface identity
+        c.S(i, j) = s;
+        c.D(i, j) = d;
+        if (marcov) {
+          const Vector3 vd = doublet_velocity(pj, x, ffr, 0.0);
+          const Vector3 vs = source_velocity(pj, x, ffr, 0.0);
+          c.Vdl(i, j) = vd.dot(l[i]);
+          c.Vdm(i, j) = vd.dot(m[i]);
+          c.Vsl(i, j) = vs.dot(l[i]);
+          c.Vsm(i, j) = vs.dot(m[i]);
+        }
+      }
+    }
+    // Self term: the doublet sheet of a closed surface sums to -1 at an inner point, so
+    // D_ii = -1 - sum_{j != i} D_ij over the panel's own surface. This is the inner-side limit
+    // for a flat panel (-1/2) and the consistent one for a twisted panel, whose centroid is not
+    // on its two triangles; it also makes a constant mu give exactly zero inner potential.
+    for (std::size_t s = 0, begin = 0; s < bodies[b].surfaces.size(); ++s) {
+      const std::size_t end = begin + bodies[b].surfaces[s].panel_count();
+      for (std::size_t i = begin; i < end; ++i)
+        c.D(i, i) = -1.0 - c.D.block(i, begin, 1, end - begin).sum();
+      begin = end;
+    }
+    c.gradient = gradient_weights(ctx.model, static_cast<int>(b), panels, l, m);
+    c.lu.reset();
+    c.rest = true;
+    for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s)
+      c.rest = c.rest && nodes[s] == bodies[b].surfaces[s].nodes();
+    c.nodes = std::move(nodes);
+    c.valid = true;
+  }
+}
+
+}  // namespace vortexd::panel::detail

@@ -1,0 +1,64 @@
+// BodyCache (internal header): what the engine keeps per body between solves, in the body frame.
+//
+// - D, S: the body's own doublet and source influence blocks (row = collocation point, column =
+//   panel), exact in rigid motion, so they are reused while the body's nodes are unchanged and
+//   rebuilt when its shape changes. Diagonal of D: the closed-surface identity (see
+//   build_body_cache); cross-body blocks and everything involving the wake are per solve.
+// - Vdl, Vdm, Vsl, Vsm: the tangential velocity influence of the body on itself (Marcov only).
+// - gradient: least-squares surface-gradient weights; l, m: tangent frames of the panels.
+// - lu, rest_lu: block-LU preconditioner factors (preconditioner.h), built on first use.
+// Every entry is a pure function of the model, the options and the body's nodes, so results
+// never depend on the cache's history. Lives in a Workspace (workspace_impl.h).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "engine.h"
+#include "preconditioner.h"
+
+namespace vortexd::panel::detail {
+
+struct Gradient {
+  std::vector<int> neighbour;           ///< body-local panel index
+  std::vector<Eigen::Vector2d> weight;  ///< (l, m) components, 1/m
+};
+
+struct BodyCache {
+  std::vector<std::vector<Vector3>> nodes;  ///< the geometry the cache was built for
+  bool valid = false;
+  Eigen::MatrixXd D, S;                ///< self blocks, row = collocation
+  Eigen::MatrixXd Vdl, Vdm, Vsl, Vsm;  ///< tangential velocity influence (Marcov)
+  std::vector<Gradient> gradient;
+  std::vector<Vector3> l, m;           ///< body-frame tangent frames of the panels
+  /// LU of D (the body's doublet block without wake): the block-Jacobi preconditioner. Built on
+  /// first use; a pure function of D, so results do not depend on when it was built.
+  std::shared_ptr<BlockLU> lu;
+  /// True when `nodes` are the model's rest shape. A deformed body is preconditioned with the LU
+  /// of its rest shape instead (rest_lu, built once, kept across rebuilds): a pure function of
+  /// the model, so results stay a function of the state alone, and a body that deforms at every
+  /// step (a steered kite) does not refactorise at every step. BiCGSTAB still converges to the
+  /// same tolerance on the deformed matrix; only the iteration count changes.
+  bool rest = true;
+  std::shared_ptr<BlockLU> rest_lu;
+};
+
+/// Surface-gradient weights of body b from its body-frame panels (body-local numbering) and
+/// tangent frames: grad(mu)_i = sum_k weight_k (mu_{neighbour_k} - mu_i) in (l, m) components.
+std::vector<Gradient> gradient_weights(const Model& model, int b,
+                                       const std::vector<PanelData>& panels,
+                                       const std::vector<Vector3>& l,
+                                       const std::vector<Vector3>& m);
+
+/// Builds the cache of body b for the given body-frame nodes (one vector per surface) into c,
+/// keeping c.rest_lu.
+void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector<Vector3>> nodes,
+                      BodyCache& c);
+
+/// Rebuilds the cache of every body whose nodes differ from the state's shape (or that lacks the
+/// Marcov matrices the options need); reuses the others.
+void update_caches(const Context& ctx, const State& state);
+
+}  // namespace vortexd::panel::detail

@@ -1,0 +1,44 @@
+#include "preconditioner.h"
+
+#include <omp.h>
+
+#include "body_cache.h"
+
+namespace vortexd::panel::detail {
+
+std::shared_ptr<BlockLU> factorize_block(const Eigen::MatrixXd& D, int threads) {
+  auto f = std::make_shared<BlockLU>();
+  resize_huge(f->storage, D.rows(), D.cols());
+  f->storage = D;
+  // Eigen's blocked LU threads its GEMMs over omp_get_max_threads() of the calling thread: hold
+  // it to the solver's thread count for the factorisation.
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(threads);
+  f->lu = std::make_unique<Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>>>(f->storage);
+  omp_set_num_threads(saved);
+  return f;
+}
+
+std::vector<BlockLUPreconditioner::Block> block_lu_blocks(const Context& ctx) {
+  std::vector<BlockLUPreconditioner::Block> blocks;
+  const int nb = static_cast<int>(ctx.model.bodies().size());
+  for (int b = 0; b < nb; ++b) {
+    BodyCache& c = ctx.cache[b];
+    if (c.rest) {
+      if (!c.lu) c.lu = factorize_block(c.D, ctx.threads);
+      if (!c.rest_lu) c.rest_lu = c.lu;
+    } else if (!c.rest_lu) {
+      BodyCache rest;
+      std::vector<std::vector<Vector3>> rest_nodes;
+      for (const auto& surface : ctx.model.bodies()[b].surfaces)
+        rest_nodes.push_back(surface.nodes());
+      build_body_cache(ctx, static_cast<std::size_t>(b), std::move(rest_nodes), rest);
+      c.rest_lu = factorize_block(rest.D, ctx.threads);
+    }
+    blocks.push_back({ctx.model.body_begin(b), ctx.model.body_end(b) - ctx.model.body_begin(b),
+                      c.rest ? c.lu->lu.get() : c.rest_lu->lu.get()});
+  }
+  return blocks;
+}
+
+}  // namespace vortexd::panel::detail

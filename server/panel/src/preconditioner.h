@@ -1,0 +1,66 @@
+// The block-LU preconditioner of BiCGSTAB (internal header).
+//
+// Block Jacobi over the bodies: each body's block of the system is preconditioned with the LU
+// factorisation of a doublet block of that body alone (no wake, no other body), taken from its
+// BodyCache: the block of its current shape when the body is at its rest shape, else the block
+// of its rest shape (built once per Workspace). With one body the system differs from that block
+// by the Kutta columns (low rank) and, for a deformed body, by the deformation, so BiCGSTAB
+// converges in a handful of iterations instead of ~50 with Eigen's diagonal preconditioner; it
+// still converges to the same tolerance on the true matrix. Every factor is a pure function of
+// the model, the options and the state's shape, so results never depend on when it was built.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+
+#include "engine.h"
+
+namespace vortexd::panel::detail {
+
+/// In-place LU on storage of our own (so that it can be given huge pages too).
+struct BlockLU {
+  Eigen::MatrixXd storage;
+  std::unique_ptr<Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>>> lu;
+};
+
+/// The LU of D with Eigen's blocked partial-pivoting LU, its GEMMs on `threads` threads.
+std::shared_ptr<BlockLU> factorize_block(const Eigen::MatrixXd& D, int threads);
+
+/// Preconditioner for Eigen::BiCGSTAB: solves each body's block with its LU; the matrix given to
+/// compute() is not read (the blocks are set beforehand).
+class BlockLUPreconditioner {
+ public:
+  struct Block {
+    int begin = 0, size = 0;  ///< global panel range of the body
+    const Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>>* lu = nullptr;
+  };
+  BlockLUPreconditioner() = default;
+  template <class M>
+  BlockLUPreconditioner& analyzePattern(const M&) { return *this; }
+  template <class M>
+  BlockLUPreconditioner& factorize(const M&) { return *this; }
+  template <class M>
+  BlockLUPreconditioner& compute(const M&) { return *this; }
+  void set_blocks(std::vector<Block> blocks) { blocks_ = std::move(blocks); }
+  template <class Rhs>
+  Eigen::VectorXd solve(const Eigen::MatrixBase<Rhs>& b) const {
+    Eigen::VectorXd x(b.size());
+    for (const Block& blk : blocks_)
+      x.segment(blk.begin, blk.size) = blk.lu->solve(b.segment(blk.begin, blk.size));
+    return x;
+  }
+  Eigen::ComputationInfo info() const { return Eigen::Success; }
+
+ private:
+  std::vector<Block> blocks_;
+};
+
+/// The blocks of every body, factorising (into the caches of ctx) what is not factorised yet:
+/// the LU of a body at rest shape, or the LU of its rest shape for a deformed body. Needs the
+/// caches of the state's shape (update_caches).
+std::vector<BlockLUPreconditioner::Block> block_lu_blocks(const Context& ctx);
+
+}  // namespace vortexd::panel::detail
