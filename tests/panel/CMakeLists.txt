@@ -16,7 +16,12 @@ set(VORTEXD_PANEL_TESTS
   test_bad_geometry
   test_solve_tool
   test_deformation
+  test_phases
+  test_workspace
+  test_format
 )
+# Tests of the engine's internal phases include its internal headers.
+set(VORTEXD_PANEL_INTERNAL_TESTS test_phases)
 get_filename_component(_shared "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 foreach(t IN LISTS VORTEXD_PANEL_TESTS)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.cpp)
@@ -25,6 +30,9 @@ foreach(t IN LISTS VORTEXD_PANEL_TESTS)
     target_compile_definitions(${t} PRIVATE
       VORTEXD_SHARED_DIR="${_shared}" VORTEXD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       VORTEXD_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+    if(t IN_LIST VORTEXD_PANEL_INTERNAL_TESTS)
+      target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/server/panel/src)
+    endif()
     gtest_discover_tests(${t} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
   endif()
 endforeach()

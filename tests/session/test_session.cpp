@@ -457,6 +457,13 @@ TEST(Session, ErrorsLeaveTheSessionUnchanged) {
   });
   for (double dt : {0.0, -kDt, kNaN, std::numeric_limits<double>::infinity()})
     expect_error(Code::kInvalidArgument, "dt = ", [&] { s->step(dt, 1); });
+  // Every digit of the value given (panel/format.h).
+  expect_error(Code::kInvalidArgument, "dt = -0.1234567891: must be > 0",
+               [&] { s->step(-0.1234567891, 1); });
+  expect_error(Code::kInvalidArgument, "dt = -1e-300: must be > 0", [&] { s->step(-1e-300, 1); });
+  // Above the engine's max_step from this state (a wake travel of more than 10000 rows).
+  expect_error(Code::kInvalidArgument, "dt = 1e+06: more than the engine's max_step = ",
+               [&] { s->step(1e6, 1); });
   expect_error(Code::kInvalidArgument, "moment_points", [&] {
     s->step(kDt, 1, {{"kite", Vector3::Zero()}});
   });
@@ -551,6 +558,22 @@ TEST(Session, InvalidSetups) {
     SessionSetup setup = wing_setup();
     setup.options.wake.max_rows = 1;
     expect_invalid(std::move(setup), "options: wake.max_rows = 1");
+  }
+  {
+    SessionSetup setup = wing_setup();
+    setup.options.density = -0.1234567891;  // every digit of the value given
+    expect_invalid(std::move(setup), "options: density = -0.1234567891: must be > 0");
+  }
+  {
+    SessionSetup setup = wing_setup();
+    setup.options.wake.row_length = -1e-300;
+    expect_invalid(std::move(setup), "options: wake.row_length = -1e-300: must be >= 0");
+  }
+  {
+    // The session's own rule on options: at most Limits::max_solver_threads threads.
+    SessionSetup setup = wing_setup();
+    setup.options.solver.threads = limits.max_solver_threads + 1;
+    expect_invalid(std::move(setup), "options: solver.threads = 1025: must be <= max_solver_threads = 1024");
   }
   {
     SessionSetup setup = wing_setup();
