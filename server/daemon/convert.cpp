@@ -318,6 +318,56 @@ Vector3 unit_axis(bool has, const v1::Vec3& v, const Vector3& fallback,
   return a.normalized();
 }
 
+// The deformation modes of body spec b (path: its field path), for its built surfaces.
+// section_nodes: per surface, the airfoil points of a wing or 0 for a mesh.
+std::vector<session::Mode> modes(const v1::BodySpec& b, const std::string& path,
+                                 const panel::Body& body, const std::vector<int>& section_nodes,
+                                 int total_nodes) {
+  std::vector<session::Mode> out;
+  std::set<std::string> names;
+  for (int k = 0; k < b.modes_size(); ++k) {
+    const auto& m = b.modes(k);
+    const std::string mp = item(path + ".modes", k);
+    if (m.name().empty()) invalid(mp + ".name is empty: every mode needs a name");
+    if (!names.insert(m.name()).second) invalid(mp + ".name = '" + m.name() + "': duplicate mode name");
+    session::Mode mode;
+    mode.name = m.name();
+    const std::size_t surfaces = body.surfaces.size();
+    mode.displacement.resize(surfaces);
+    if (m.displacement_size() > 0) {
+      if (m.displacement_size() != total_nodes)
+        invalid(mp + ".displacement has " + std::to_string(m.displacement_size()) +
+                " entries: must have " + std::to_string(total_nodes) + " (the body's node count)");
+      int i = 0;
+      for (std::size_t s = 0; s < surfaces; ++s) {
+        const std::size_t n = body.surfaces[s].node_count();
+        mode.displacement[s].reserve(n);
+        for (std::size_t q = 0; q < n; ++q, ++i)
+          mode.displacement[s].push_back(vec(m.displacement(i), item(mp + ".displacement", i)));
+      }
+    } else {
+      const double scale = finite(m.steering_scale(), mp + ".steering_scale");
+      if (scale == 0.0)
+        invalid(mp + ": needs a displacement (one per node) or a non-zero steering_scale");
+      for (std::size_t s = 0; s < surfaces; ++s) {
+        if (section_nodes[s] == 0)
+          invalid(mp + ".steering_scale: only for a body made of wings (" + path + ".surfaces[" +
+                  std::to_string(s) + "] is a mesh)");
+        std::vector<double> xb;
+        try {
+          xb = panel::chordwise_fractions(body.surfaces[s], section_nodes[s]);
+        } catch (const std::exception& e) {
+          invalid(mp + ".steering_scale: " + e.what());
+        }
+        mode.displacement[s].reserve(xb.size());
+        for (double x : xb) mode.displacement[s].emplace_back(0.0, scale * x, 0.0);
+      }
+    }
+    out.push_back(std::move(mode));
+  }
+  return out;
+}
+
 session::BodySetup body(const v1::BodySpec& b, const std::string& path, PanelBudget& budget) {
   session::BodySetup out;
   if (b.name().empty()) invalid(path + ".name is empty: every body needs a name");
@@ -378,48 +428,7 @@ session::BodySetup body(const v1::BodySpec& b, const std::string& path, PanelBud
             num(dot) + ")");
   ref.span_axis = (span_axis - dot * ref.lift_axis).normalized();
 
-  // Modes.
-  std::set<std::string> names;
-  for (int k = 0; k < b.modes_size(); ++k) {
-    const auto& m = b.modes(k);
-    const std::string mp = item(path + ".modes", k);
-    if (m.name().empty()) invalid(mp + ".name is empty: every mode needs a name");
-    if (!names.insert(m.name()).second) invalid(mp + ".name = '" + m.name() + "': duplicate mode name");
-    session::Mode mode;
-    mode.name = m.name();
-    const std::size_t surfaces = out.body.surfaces.size();
-    mode.displacement.resize(surfaces);
-    if (m.displacement_size() > 0) {
-      if (m.displacement_size() != total_nodes)
-        invalid(mp + ".displacement has " + std::to_string(m.displacement_size()) +
-                " entries: must have " + std::to_string(total_nodes) + " (the body's node count)");
-      int i = 0;
-      for (std::size_t s = 0; s < surfaces; ++s) {
-        const std::size_t n = out.body.surfaces[s].node_count();
-        mode.displacement[s].reserve(n);
-        for (std::size_t q = 0; q < n; ++q, ++i)
-          mode.displacement[s].push_back(vec(m.displacement(i), item(mp + ".displacement", i)));
-      }
-    } else {
-      const double scale = finite(m.steering_scale(), mp + ".steering_scale");
-      if (scale == 0.0)
-        invalid(mp + ": needs a displacement (one per node) or a non-zero steering_scale");
-      for (std::size_t s = 0; s < surfaces; ++s) {
-        if (section_nodes[s] == 0)
-          invalid(mp + ".steering_scale: only for a body made of wings (" + path + ".surfaces[" +
-                  std::to_string(s) + "] is a mesh)");
-        std::vector<double> xb;
-        try {
-          xb = panel::chordwise_fractions(out.body.surfaces[s], section_nodes[s]);
-        } catch (const std::exception& e) {
-          invalid(mp + ".steering_scale: " + e.what());
-        }
-        mode.displacement[s].reserve(xb.size());
-        for (double x : xb) mode.displacement[s].emplace_back(0.0, scale * x, 0.0);
-      }
-    }
-    out.modes.push_back(std::move(mode));
-  }
+  out.modes = modes(b, path, out.body, section_nodes, total_nodes);
   return out;
 }
 

@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -701,6 +702,47 @@ TEST_F(ServiceErrors, MalformedMeshIsInvalidArgument) {
     ASSERT_OK(api_->stub().CloseSession(context().get(), close, &closed));
   }
   EXPECT_EQ(api_->session_count(), sessions);
+  expect_subject_unchanged();
+}
+
+// Options are converted by convert.cpp and checked once, by the session (its limits) and the
+// engine (Options::validate): the client still sees INVALID_ARGUMENT naming the field, with the
+// value given to the last digit.
+TEST_F(ServiceErrors, InvalidOptionsAreInvalidArgumentNamingTheField) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  const int sessions = api_->session_count();
+  const struct {
+    const char* message;
+    std::function<void(v1::CreateSessionRequest&)> spoil;
+  } cases[] = {
+      {"options: density = -0.1234567891: must be > 0",
+       [](v1::CreateSessionRequest& r) { r.set_density(-0.1234567891); }},
+      {"options: solver.tolerance = 2: must be in (0, 1)",
+       [](v1::CreateSessionRequest& r) { r.mutable_solver()->set_tolerance(2.0); }},
+      {"options: wake.row_length = -1e-300: must be >= 0",
+       [](v1::CreateSessionRequest& r) { r.mutable_wake()->set_row_length(-1e-300); }},
+      {"options: wake.core_radius = nan: must be >= 0",
+       [](v1::CreateSessionRequest& r) { r.mutable_wake()->set_core_radius(kNaN); }},
+      {"options: wake.max_rows = 1: must be >= 2",
+       [](v1::CreateSessionRequest& r) { r.mutable_wake()->set_max_rows(1); }},
+      {"solver.far_field_ratio = -inf: must be finite",
+       [](v1::CreateSessionRequest& r) {
+         r.mutable_solver()->set_far_field_ratio(-std::numeric_limits<double>::infinity());
+       }},
+      {"options: solver.threads = 5000: must be <= max_solver_threads = 1024",
+       [](v1::CreateSessionRequest& r) { r.mutable_solver()->set_threads(5000); }},
+  };
+  for (const auto& c : cases) {
+    v1::CreateSessionRequest r = create_request(cube_message("cube"));
+    c.spoil(r);
+    std::string id;
+    expect_code(api_->create(r, &id), grpc::StatusCode::INVALID_ARGUMENT, c.message);
+  }
+  EXPECT_EQ(api_->session_count(), sessions);
+  // A step above the engine's max_step from the session's state names dt.
+  v1::StepResponse step;
+  expect_code(api_->step(subject_, 1e6, before_.info.step_index(), &step),
+              grpc::StatusCode::INVALID_ARGUMENT, "dt = 1e+06: more than the engine's max_step");
   expect_subject_unchanged();
 }
 

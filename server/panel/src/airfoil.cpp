@@ -12,6 +12,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "vortexd/panel/format.h"
+
 namespace vortexd::panel {
 
 namespace {
@@ -277,7 +279,7 @@ MonotoneCubic side(const std::vector<Vector2>& p, const std::string& name, const
     if (!x.empty() && !(q.x() > x.back())) {
       std::ostringstream s;
       s << "resample: the " << which << " surface of '" << name
-        << "' is not single-valued in x near x = " << q.x();
+        << "' is not single-valued in x near x = " << format_number(q.x());
       throw std::runtime_error(s.str());
     }
     x.push_back(q.x());

@@ -8,12 +8,14 @@
 #include <utility>
 #include <vector>
 
+#include "vortexd/panel/format.h"
+
 namespace vortexd::panel {
 
 Surface make_sphere(double radius, int n, const Eigen::Vector3d& centre) {
   if (!(radius > 0.0) || !std::isfinite(radius) || n < 1 || !centre.allFinite()) {
     std::ostringstream s;
-    s << "make_sphere: radius = " << radius << ", n = " << n
+    s << "make_sphere: radius = " << format_number(radius) << ", n = " << n
       << ": radius must be > 0 and finite, n >= 1, centre finite";
     throw std::invalid_argument(s.str());
   }

@@ -8,6 +8,8 @@
 #include <sstream>
 #include <utility>
 
+#include "vortexd/panel/format.h"
+
 namespace vortexd::panel {
 
 namespace {
@@ -140,8 +142,8 @@ void Surface::validate(bool require_closed) const {
     const auto& g = geometry_[i];
     if (!(g.area > kAreaTol * g.diameter * g.diameter) || !(g.diameter > 0)) {
       std::ostringstream s;
-      s << where(name_, "panel", i) << " is degenerate (area " << g.area << " m^2, diameter "
-        << g.diameter << " m)";
+      s << where(name_, "panel", i) << " is degenerate (area " << format_number(g.area)
+        << " m^2, diameter " << format_number(g.diameter) << " m)";
       throw GeometryError(s.str());
     }
     for (int k = 0; k < c; ++k) {

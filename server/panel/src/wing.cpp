@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "vortexd/panel/format.h"
+
 namespace vortexd::panel {
 
 namespace {
@@ -79,22 +81,29 @@ bool WingSpec::is_valid(std::string* why) const {
         << " points: with airfoil_panels = 0 it must be in panel layout (even, >= 8)";
     });
   if (!(span > 0.0) || !std::isfinite(span))
-    return fail_with(why, [&](auto& s) { s << "span = " << span << ": must be > 0 and finite"; });
+    return fail_with(why, [&](auto& s) {
+      s << "span = " << format_number(span) << ": must be > 0 and finite";
+    });
   if (spanwise_panels < 1)
     return fail_with(why, [&](auto& s) {
       s << "spanwise_panels = " << spanwise_panels << ": must be >= 1";
     });
   if (!(root_chord > 0.0) || !std::isfinite(root_chord))
-    return fail_with(why, [&](auto& s) { s << "root_chord = " << root_chord << ": must be > 0"; });
+    return fail_with(why, [&](auto& s) {
+      s << "root_chord = " << format_number(root_chord) << ": must be > 0";
+    });
   switch (planform) {
     case Planform::kLinearTaper:
       if (!(tip_chord > 0.0) || !std::isfinite(tip_chord))
-        return fail_with(why, [&](auto& s) { s << "tip_chord = " << tip_chord << ": must be > 0"; });
+        return fail_with(why, [&](auto& s) {
+          s << "tip_chord = " << format_number(tip_chord) << ": must be > 0";
+        });
       break;
     case Planform::kElliptic:
       if (!(elliptic_tip_fraction > 0.0 && elliptic_tip_fraction <= 1.0))
         return fail_with(why, [&](auto& s) {
-          s << "elliptic_tip_fraction = " << elliptic_tip_fraction << ": must be in (0, 1]";
+          s << "elliptic_tip_fraction = " << format_number(elliptic_tip_fraction)
+            << ": must be in (0, 1]";
         });
       break;
     case Planform::kCustom:
@@ -108,19 +117,22 @@ bool WingSpec::is_valid(std::string* why) const {
     });
   if (!std::isfinite(root_twist_deg) || !std::isfinite(tip_twist_deg))
     return fail_with(why, [&](auto& s) {
-      s << "root_twist_deg = " << root_twist_deg << ", tip_twist_deg = " << tip_twist_deg
-        << ": must be finite";
+      s << "root_twist_deg = " << format_number(root_twist_deg)
+        << ", tip_twist_deg = " << format_number(tip_twist_deg) << ": must be finite";
     });
   if (!(std::abs(sweep_deg) < 90.0))
-    return fail_with(why, [&](auto& s) { s << "sweep_deg = " << sweep_deg << ": must be in (-90, 90)"; });
+    return fail_with(why, [&](auto& s) {
+      s << "sweep_deg = " << format_number(sweep_deg) << ": must be in (-90, 90)";
+    });
   if (!(std::abs(dihedral_deg) < 90.0))
     return fail_with(why, [&](auto& s) {
-      s << "dihedral_deg = " << dihedral_deg << ": must be in (-90, 90)";
+      s << "dihedral_deg = " << format_number(dihedral_deg) << ": must be in (-90, 90)";
     });
   if (!std::isfinite(arc_radius) ||
       (arc_radius != 0.0 && !(std::abs(span / (2.0 * arc_radius)) < std::numbers::pi)))
     return fail_with(why, [&](auto& s) {
-      s << "arc_radius = " << arc_radius << ": must be 0 (no arc) or satisfy |span / (2 R)| < pi";
+      s << "arc_radius = " << format_number(arc_radius)
+        << ": must be 0 (no arc) or satisfy |span / (2 R)| < pi";
     });
   return true;
 }
@@ -192,8 +204,8 @@ Surface build_wing(const WingSpec& spec) {
     const double x_le = spec.leading_edge_x_at(s[j]);
     if (!(c > 0.0) || !std::isfinite(c) || !std::isfinite(x_le)) {
       std::ostringstream e;
-      e << "build_wing '" << spec.name << "': section " << j << " at s = " << s[j]
-        << " m has chord " << c << " m and leading edge x = " << x_le
+      e << "build_wing '" << spec.name << "': section " << j << " at s = " << format_number(s[j])
+        << " m has chord " << format_number(c) << " m and leading edge x = " << format_number(x_le)
         << " m: the chord must be > 0 and both finite";
       throw std::invalid_argument(e.str());
     }
@@ -281,7 +293,8 @@ double arc_radius_for_projected_aspect_ratio(const WingSpec& spec, double projec
   if (!(projected_aspect_ratio <= f_lo && projected_aspect_ratio >= f_hi)) {
     std::ostringstream e;
     e << "arc_radius_for_projected_aspect_ratio: projected_aspect_ratio = "
-      << projected_aspect_ratio << ": must lie in [" << f_hi << ", " << f_lo
+      << format_number(projected_aspect_ratio) << ": must lie in [" << format_number(f_hi) << ", "
+      << format_number(f_lo)
       << "] (half arc angle from 90 deg to 0)";
     throw std::invalid_argument(e.str());
   }

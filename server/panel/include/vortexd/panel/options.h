@@ -2,8 +2,8 @@
 //
 // Contract
 // - Every field has a documented default; validate() throws std::invalid_argument with a
-//   message that names the field, the value given and what is required
-//   ("wake.row_length = -1: must be >= 0 (0 = automatic)").
+//   message that names the field, the value given (every digit, format.h) and what is required
+//   ("wake.row_length = -1: must be >= 0 and finite (0 = 0.1 x mean chord)").
 #pragma once
 
 #include <string>
@@ -11,27 +11,33 @@
 namespace vortexd::panel {
 
 enum class LinearSolver {
-  kBiCGSTAB,  ///< Eigen BiCGSTAB, diagonal preconditioner, warm-started from the last solution
-  kDenseLU,   ///< Eigen PartialPivLU: direct, O(N^3)
+  /// Eigen BiCGSTAB with SolverOptions::preconditioner (block LU by default), warm-started from
+  /// the state's doublets (the last solution) when it has them.
+  kBiCGSTAB,
+  kDenseLU,  ///< Eigen PartialPivLU of the whole system: direct, O(N^3) per solve
 };
 
 enum class Preconditioner {
-  /// Block Jacobi with the LU factorisation of each body's own doublet block, computed once per
-  /// geometry and cached with the influence coefficients (O(N^3) once, then O(N^2) per use).
+  /// Block Jacobi with the LU factorisation of each body's own doublet block (no wake, no other
+  /// body) at the body's rest shape, cached in the Workspace: factorised once per body and used
+  /// for every shape of it, so a deforming body is not refactorised (O(N_b^3) once, then
+  /// O(N_b^2) per iteration). A handful of iterations on a wing.
   kBlockLU,
   kDiagonal,  ///< Eigen's default (Jacobi); no factorisation, ~50 iterations on a wing
 };
 
 enum class SurfaceVelocity {
-  /// v = v_kinematic + grad(mu) (Maskew 1987; XFLR5's choice). The default: with the
-  /// least-squares gradient it converges at second order (sphere: max |dCp| 0.017 at 2400
-  /// panels, 0.003 rms) and gives near-field drag within 10% of the Trefftz-plane value.
+  /// v = v_t + grad(mu), v_t the tangential part of the kinematic velocity
+  /// v_wind - v_body - v_deformation at the panel (Maskew 1987; XFLR5's choice). The default:
+  /// with the least-squares gradient it converges at second order (sphere: max |dCp| 0.017 at
+  /// 2400 panels, 0.003 rms) and gives near-field drag within 10% of the Trefftz-plane value.
   kMaskew,
-  /// v = w + grad(mu)/2, w the principal value of the velocity of every panel and of the wake at
-  /// the collocation point (the paper's eq. for N. Marcov's formula). Identical in the continuum;
-  /// with constant-strength panels w is only first-order accurate (sphere: max |dCp| 0.05 at
-  /// 2400 panels, 0.03 rms, halving with the panel size) and costs four cached N x N velocity
-  /// matrices per body. Offered for comparison with the paper.
+  /// v = v_t + w_t + grad(mu)/2, w_t the tangential part of the principal value of the velocity
+  /// induced by every panel and by the wake at the collocation point (the paper's eq. for
+  /// N. Marcov's formula). Identical in the continuum; with constant-strength panels w_t is
+  /// only first-order accurate (sphere: max |dCp| 0.05 at 2400 panels, 0.03 rms, halving with
+  /// the panel size) and costs four cached N x N velocity matrices per body. Offered for
+  /// comparison with the paper.
   kMarcov,
 };
 // Sign note: the paper writes v = w - grad(mu)/2 and v = -grad(mu) with mu of the opposite sign
@@ -47,10 +53,14 @@ struct SolverOptions {
   double tolerance = 1e-10;    ///< BiCGSTAB relative residual (paper, Table 3)
   int max_iterations = 20000;  ///< BiCGSTAB (paper, Table 3)
   Preconditioner preconditioner = Preconditioner::kBlockLU;  ///< for BiCGSTAB
-  /// Point source/doublet beyond this many panel diameters (influence.h); 0 = exact everywhere.
+  /// Beyond this many panel diameters from a panel's centroid, its potentials are the multipole
+  /// expansion up to the quadrupole (error ~ (d/r)^4) and its velocities the point source or
+  /// doublet (error ~ (d/r)^2) (influence.h); 0 = exact everywhere.
   double far_field_ratio = 5.0;
   SurfaceVelocity surface_velocity = SurfaceVelocity::kMaskew;
-  int threads = 0;  ///< worker threads for assembly and wake convection; 0 = all cores
+  /// Worker threads of the engine's parallel loops (assembly, wake convection, the LU
+  /// factorisation); 0 = all cores. Results do not depend on it.
+  int threads = 0;
 };
 
 struct WakeOptions {
@@ -58,7 +68,7 @@ struct WakeOptions {
   /// Streamwise length of a shed wake row, m. The Kutta row (trailing edge to the first free
   /// node row) grows with the flow and is cut into rows of at least this length once it is twice
   /// as long, so rows never degenerate however small the time step. 0 = 0.1 x the lifting
-  /// surface's mean chord.
+  /// surface's mean chord (Solver::row_length gives the effective value).
   double row_length = 0.0;
   /// At most this many rows; beyond it the two oldest rows merge (the far wake coarsens but is
   /// never cut off, so the starting vortex stays where it was shed).

@@ -3,7 +3,8 @@
 // Contract
 // - Copying a State and handing the copy back to the same Solver reproduces every later result
 //   bit for bit: rollback is `state = saved`. Nothing that changes in time lives elsewhere (the
-//   solver's caches are pure functions of the geometry and are checked against it).
+//   caches of a Workspace are pure functions of the model, the options and the geometry, and
+//   are checked against it). Solver::check lists what a valid State must hold.
 // - Frames: poses map body frame B to world frame W (x_W = position + R(attitude) x_B).
 //   Linear velocity is that of the body-frame origin, angular velocity is in W; both in SI.
 //   The wind (freestream) is uniform, in W.

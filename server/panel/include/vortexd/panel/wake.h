@@ -45,8 +45,9 @@ void unfreeze_steady_wake(WakeState& wake, const WakeTopology& topo, double row_
                           int max_rows);
 
 /// Most rows one cut of the Kutta row may make (kutta_row_length / row_length). A legitimate
-/// step sheds a few rows (the session layer refuses steps of more than 10000 rows of travel);
-/// 100000 rows would already mean millions of wake nodes and merged panels in one step.
+/// step sheds a few rows (Solver::step refuses a dt above Solver::max_step, a kinematic travel
+/// of kMaxStepTravelRows = 10000 rows); 100000 rows would already mean millions of wake nodes
+/// and merged panels in one step.
 inline constexpr double kMaxKuttaCutRows = 100000;
 
 /// Number of rows floor(kutta_row_length / row_length) the Kutta row would be cut into, as a
