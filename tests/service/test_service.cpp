@@ -731,6 +731,11 @@ TEST_F(ServiceErrors, InvalidOptionsAreInvalidArgumentNamingTheField) {
        }},
       {"options: solver.threads = 5000: must be <= max_solver_threads = 1024",
        [](v1::CreateSessionRequest& r) { r.mutable_solver()->set_threads(5000); }},
+      // convert.cpp's own messages print with the same formatter
+      {"bodies[0].reference.area = -0.1234567891: must be >= 0",
+       [](v1::CreateSessionRequest& r) {
+         r.mutable_bodies(0)->mutable_reference()->set_area(-0.1234567891);
+       }},
   };
   for (const auto& c : cases) {
     v1::CreateSessionRequest r = create_request(cube_message("cube"));
