@@ -126,7 +126,8 @@ TEST(Phases, PanelSourcesAreTheNormalWashOfRigidMotionAndDeformation) {
     }
     if (corners == 3) c[3] = c[2];
     const PanelData panel = make_panel(c, corners);
-    const Vector3 v_panel = bs.velocity + bs.angular_velocity.cross(panel.centroid - bs.pose.position) +
+    const Vector3 v_panel = bs.velocity +
+                            bs.angular_velocity.cross(panel.centroid - bs.pose.position) +
                             t.linear() * (mean / corners);
     const Vector3 vkin = s.wind - v_panel;
     EXPECT_NEAR((src.vkin[i] - vkin).norm(), 0.0, 1e-12 * vkin.norm()) << i;
@@ -232,7 +233,8 @@ TEST(Phases, SolveLinearGivesTheSameSolutionWithLUAndBiCGSTAB) {
     EXPECT_DOUBLE_EQ(summary.residual, residual);
     return std::make_pair(summary, x);
   };
-  const auto [lu_summary, lu] = solve_with(LinearSolver::kDenseLU, Preconditioner::kBlockLU, nullptr);
+  const auto [lu_summary, lu] =
+      solve_with(LinearSolver::kDenseLU, Preconditioner::kBlockLU, nullptr);
   EXPECT_EQ(lu_summary.iterations, 0);
   EXPECT_LT(lu_summary.residual, 1e-13);
   for (Preconditioner pre : {Preconditioner::kBlockLU, Preconditioner::kDiagonal}) {
@@ -373,7 +375,8 @@ TEST(Phases, SurfacePressureIsUnsteadyBernoulliOfTheSurfaceVelocity) {
   Eigen::VectorXd linear(n);
   for (int i = 0; i < n; ++i) linear[i] = 2.0 + g.dot(world.panels[i].centroid);
   for (const bool marcov : {false, true}) {
-    e.options.solver.surface_velocity = marcov ? SurfaceVelocity::kMarcov : SurfaceVelocity::kMaskew;
+    e.options.solver.surface_velocity =
+        marcov ? SurfaceVelocity::kMarcov : SurfaceVelocity::kMaskew;
     std::vector<Vector3> w_t(n);  // any tangential velocity: it is added as given
     for (int i = 0; i < n; ++i) w_t[i] = 0.1 * i * world.l[i];
     {

@@ -124,12 +124,14 @@ TEST(Workspace, TwoThreadsSharingOneSolverMatchASerialRun) {
   for (int r = 0; r < 2; ++r)
     threads.emplace_back([&, r] {
       Workspace ws = solver.make_workspace();
-      for (int k = 0; k < 2; ++k) parallel[r][k] = run(solver, ws, start, runs[r].dt, runs[r].bend, 4);
+      for (int k = 0; k < 2; ++k)
+        parallel[r][k] = run(solver, ws, start, runs[r].dt, runs[r].bend, 4);
     });
   for (auto& t : threads) t.join();
   for (int r = 0; r < 2; ++r)
     for (int k = 0; k < 2; ++k)
-      expect_same_bits(parallel[r][k], serial[r], "run " + std::to_string(r) + " #" + std::to_string(k));
+      expect_same_bits(parallel[r][k], serial[r],
+                       "run " + std::to_string(r) + " #" + std::to_string(k));
   EXPECT_NE(serial[0].doublet, serial[1].doublet);  // the runs did differ
 }
 
@@ -273,7 +275,8 @@ TEST(Workspace, MaxStepIsTheKinematicBoundAndStepKeepsToIt) {
   EXPECT_DOUBLE_EQ(solver.max_step(s), kMaxStepTravelRows * row / (2.0 * s.wind.norm()));
   s.bodies[0].angular_velocity = Vector3(0.0, 0.0, 2.0);
   double radius = 0.0;
-  for (const auto& x : solver.model().bodies()[0].surfaces[0].nodes()) radius = std::max(radius, x.norm());
+  for (const auto& x : solver.model().bodies()[0].surfaces[0].nodes())
+    radius = std::max(radius, x.norm());
   EXPECT_DOUBLE_EQ(solver.max_step(s),
                    kMaxStepTravelRows * row / (2.0 * (s.wind.norm() + 2.0 * radius)));
   s.bodies[0].angular_velocity.setZero();

@@ -46,7 +46,8 @@ void check_per_node(const Body& body, const std::vector<std::vector<Vector3>>& p
       bad(field + "[" + num(s) + "]: expected " + num(body.surfaces[s].node_count()) +
           " nodes, got " + num(per_surface[s].size()));
     for (std::size_t v = 0; v < per_surface[s].size(); ++v)
-      if (!per_surface[s][v].allFinite()) bad(field + "[" + num(s) + "][" + num(v) + "] is not finite");
+      if (!per_surface[s][v].allFinite())
+        bad(field + "[" + num(s) + "][" + num(v) + "] is not finite");
   }
 }
 
@@ -96,8 +97,8 @@ void check_results(const Model& model, const State& state) {
   const auto n = static_cast<Eigen::Index>(model.panel_count());
   const auto sized = [&](Eigen::Index size, const char* field) {
     if (size != 0 && size != n)
-      bad(std::string("state.") + field + ": " + num(size) + " values, expected 0 or one per panel (" +
-          num(n) + ")");
+      bad(std::string("state.") + field + ": " + num(size) +
+          " values, expected 0 or one per panel (" + num(n) + ")");
   };
   sized(state.doublet.size(), "doublet");
   sized(state.source.size(), "source");
@@ -105,7 +106,8 @@ void check_results(const Model& model, const State& state) {
   sized(state.pressure.size(), "pressure");
   sized(static_cast<Eigen::Index>(state.surface_velocity.size()), "surface_velocity");
   if (!state.solved) return;
-  for (const auto& [v, field] : {std::pair{&state.doublet, "doublet"}, std::pair{&state.source, "source"},
+  for (const auto& [v, field] : {std::pair{&state.doublet, "doublet"},
+                                 std::pair{&state.source, "source"},
                                  std::pair{&state.pressure, "pressure"}})
     if (v->size() != n) bad(std::string("state.solved is set but state.") + field + " is empty");
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -132,7 +134,8 @@ TravelBound travel_bound(const Model& m, const Options& options, const State& st
     for (std::size_t s = 0; s < m.bodies()[b].surfaces.size(); ++s)
       for (const auto& x : detail::surface_nodes(m.bodies()[b], bs, static_cast<int>(s)))
         radius = std::max(radius, x.norm());
-    speed = std::max(speed, st.wind.norm() + bs.velocity.norm() + bs.angular_velocity.norm() * radius);
+    speed = std::max(speed,
+                     st.wind.norm() + bs.velocity.norm() + bs.angular_velocity.norm() * radius);
   }
   for (const auto& topo : m.wakes()) t.row = std::min(t.row, detail::row_length(options, topo));
   t.speed = speed;
@@ -312,7 +315,8 @@ State Solver::initial_state() const {
 void Solver::check(const State& state) const {
   const auto& bodies = model_->bodies();
   if (state.bodies.size() != bodies.size())
-    bad("state.bodies: expected " + num(bodies.size()) + " bodies, got " + num(state.bodies.size()));
+    bad("state.bodies: expected " + num(bodies.size()) + " bodies, got " +
+        num(state.bodies.size()));
   if (!state.wakes.empty() && state.wakes.size() != model_->wakes().size())
     bad("state.wakes: expected " + num(model_->wakes().size()) + " wakes, got " +
         num(state.wakes.size()));
