@@ -29,6 +29,7 @@
 
 #include "vortexd/panel/airfoil.h"
 #include "vortexd/panel/body.h"
+#include "vortexd/panel/format.h"
 #include "vortexd/panel/gmsh.h"
 #include "vortexd/panel/loads.h"
 #include "vortexd/panel/options.h"
@@ -64,7 +65,10 @@ std::string format(const char* fmt, Args... args) {
   return s;
 }
 
-std::string num(double v) { return format("%.9g", v); }
+// Numbers in error messages: the shortest text that reads back to the value (panel/format.h).
+std::string num(double v) { return vp::format_number(v); }
+// Numbers in the setup line, for a human: 9 significant digits.
+std::string shown(double v) { return format("%.9g", v); }
 
 void warn(const std::string& what) { std::cerr << kProgram << ": warning: " << what << '\n'; }
 
@@ -472,11 +476,12 @@ int run(const Setup& setup) {
               << model->bodies()[0].surfaces.size() << " surface(s), "
               << (wake_segments > 0 ? std::to_string(wake_segments) + " trailing-edge segments"
                                     : std::string("non-lifting"))
-              << "; S_ref = " << num(ref.area) << " m^2, c_ref = " << num(ref.chord)
-              << " m, b_ref = " << num(ref.span) << " m, moment point (" << num(ref.moment_point.x())
-              << ", " << num(ref.moment_point.y()) << ", " << num(ref.moment_point.z()) << ") m; V = "
-              << num(setup.speed) << " m/s, rho = " << num(setup.options.density)
-              << " kg/m^3, beta = " << num(setup.beta) << " deg\n";
+              << "; S_ref = " << shown(ref.area) << " m^2, c_ref = " << shown(ref.chord)
+              << " m, b_ref = " << shown(ref.span) << " m, moment point ("
+              << shown(ref.moment_point.x()) << ", " << shown(ref.moment_point.y()) << ", "
+              << shown(ref.moment_point.z()) << ") m; V = " << shown(setup.speed)
+              << " m/s, rho = " << shown(setup.options.density) << " kg/m^3, beta = "
+              << shown(setup.beta) << " deg\n";
   }
 
   std::filesystem::path vtk_dir;
