@@ -1,7 +1,7 @@
 // vortexd-solve: steady polars of a lofted wing or a Gmsh mesh with the panel engine.
 //
-// One Solver serves the whole angle-of-attack sweep, so the body-on-body influence matrix is
-// assembled once; each angle only changes the wind (and the fixed wake that follows it).
+// One Solver and one Workspace serve the whole angle-of-attack sweep, so the body-on-body
+// influence matrix is assembled once; each angle only changes the wind (and the fixed wake).
 //
 // Streams: stdout carries nothing but the CSV (one header line, one row per angle); everything
 // meant for a human (setup summary, one progress line per angle, warnings, errors) goes to stderr.
@@ -29,6 +29,7 @@
 
 #include "vortexd/panel/airfoil.h"
 #include "vortexd/panel/body.h"
+#include "vortexd/panel/format.h"
 #include "vortexd/panel/gmsh.h"
 #include "vortexd/panel/loads.h"
 #include "vortexd/panel/options.h"
@@ -64,7 +65,10 @@ std::string format(const char* fmt, Args... args) {
   return s;
 }
 
-std::string num(double v) { return format("%.9g", v); }
+// Numbers in error messages: the shortest text that reads back to the value (panel/format.h).
+std::string num(double v) { return vp::format_number(v); }
+// Numbers in the setup line, for a human: 9 significant digits.
+std::string shown(double v) { return format("%.9g", v); }
 
 void warn(const std::string& what) { std::cerr << kProgram << ": warning: " << what << '\n'; }
 
@@ -461,6 +465,7 @@ bool write_wake_vtk(const std::string& path, const vp::Model& model, const vp::S
 int run(const Setup& setup) {
   auto model = std::make_shared<const vp::Model>(std::vector<vp::Body>{setup.body});
   vp::Solver solver(model, setup.options);
+  vp::Workspace workspace = solver.make_workspace();
   vp::State state = solver.initial_state();
   const vp::ReferenceValues& ref = model->bodies()[0].reference;
 
@@ -471,11 +476,12 @@ int run(const Setup& setup) {
               << model->bodies()[0].surfaces.size() << " surface(s), "
               << (wake_segments > 0 ? std::to_string(wake_segments) + " trailing-edge segments"
                                     : std::string("non-lifting"))
-              << "; S_ref = " << num(ref.area) << " m^2, c_ref = " << num(ref.chord)
-              << " m, b_ref = " << num(ref.span) << " m, moment point (" << num(ref.moment_point.x())
-              << ", " << num(ref.moment_point.y()) << ", " << num(ref.moment_point.z()) << ") m; V = "
-              << num(setup.speed) << " m/s, rho = " << num(setup.options.density)
-              << " kg/m^3, beta = " << num(setup.beta) << " deg\n";
+              << "; S_ref = " << shown(ref.area) << " m^2, c_ref = " << shown(ref.chord)
+              << " m, b_ref = " << shown(ref.span) << " m, moment point ("
+              << shown(ref.moment_point.x()) << ", " << shown(ref.moment_point.y()) << ", "
+              << shown(ref.moment_point.z()) << ") m; V = " << shown(setup.speed)
+              << " m/s, rho = " << shown(setup.options.density) << " kg/m^3, beta = "
+              << shown(setup.beta) << " deg\n";
   }
 
   std::filesystem::path vtk_dir;
@@ -495,7 +501,7 @@ int run(const Setup& setup) {
     const auto t0 = std::chrono::steady_clock::now();
     const double a = alpha * kDeg;
     state.wind = setup.speed * Vector3(std::cos(a) * std::cos(b), -std::sin(b), std::sin(a) * std::cos(b));
-    const vp::SolveSummary summary = solver.solve_steady(state);
+    const vp::SolveSummary summary = solver.solve_steady(workspace, state);
     const vp::BodyLoads loads = vp::compute_loads(*model, state, setup.options.density).at(0);
     std::printf("%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", alpha, loads.CL(), loads.CD(), loads.CY(),
                 loads.Cl(), loads.Cm(), loads.Cn(), loads.CDi_trefftz);

@@ -16,6 +16,7 @@
 #include "steering_simulator.h"
 #include "vortexd/panel/loads.h"
 #include "vortexd/panel/solver.h"
+#include "vortexd/panel/workspace.h"
 
 namespace vortexd::kite {
 
@@ -86,14 +87,15 @@ namespace {
 
 /// The steady pressure force (W, N) on the parked kite (u = 0, at rest) at kite state y: the
 /// co-simulation's one in-process panel solve (cosimulation.h, "Start").
-Eigen::Vector3d parked_force(const panel::Solver& solver, const tether::KiteSystem& sys,
-                             const Eigen::VectorXd& y, double density) {
+Eigen::Vector3d parked_force(const panel::Solver& solver, panel::Workspace& workspace,
+                             const tether::KiteSystem& sys, const Eigen::VectorXd& y,
+                             double density) {
   const tether::KiteFrame f = sys.frame(y);
   panel::State s = solver.initial_state();
   s.wind = sys.tether().params().wind;
   s.bodies[0].pose.position = sys.position(y);
   s.bodies[0].pose.attitude = Eigen::Quaterniond(f.R).normalized();
-  solver.solve_steady(s);
+  solver.solve_steady(workspace, s);
   return panel::compute_loads(solver.model(), s, density).at(0).force;
 }
 
@@ -106,6 +108,7 @@ Cosimulation::Equilibrium Cosimulation::parked_equilibrium(const CosimOptions& o
   panel::Options po;
   po.density = o.density;
   const panel::Solver solver(model, po);
+  panel::Workspace workspace = solver.make_workspace();
   const tether::Tether& line = sys.tether();
 
   Equilibrium eq;
@@ -113,7 +116,7 @@ Cosimulation::Equilibrium Cosimulation::parked_equilibrium(const CosimOptions& o
                                 line.params().length, o.initial_yaw_deg * kDeg);
   const int n = line.state_size();
   for (eq.iterations = 1; eq.iterations <= 40; ++eq.iterations) {
-    eq.aero_force = parked_force(solver, sys, eq.state, o.density);
+    eq.aero_force = parked_force(solver, workspace, sys, eq.state, o.density);
     // The kite at rest: the node sees the aerodynamic force, the parasitic drag and (inside the
     // tether model) gravity on the node mass.
     tether::Tether t(line.params());
