@@ -1,5 +1,5 @@
 # client/: clients of the vortexd daemon: the C++ client library vortexd_client (vortexd::client)
-# and the README's example over the generated stubs.
+# and the README's examples (examples/).
 if(TARGET vortexd_proto)
   add_library(vortexd_client src/client.cpp src/health.cpp src/local_daemon.cpp)
   add_library(vortexd::client ALIAS vortexd_client)
@@ -9,10 +9,10 @@ if(TARGET vortexd_proto)
   target_link_libraries(vortexd_client PUBLIC vortexd::proto Eigen3::Eigen)
   target_compile_features(vortexd_client PUBLIC cxx_std_20)
   set_target_properties(vortexd_client PROPERTIES POSITION_INDEPENDENT_CODE ON)
-
-  add_executable(hello_vortexd examples/hello_vortexd.cpp)
-  target_link_libraries(hello_vortexd PRIVATE vortexd::proto)
 endif()
+
+# The README's C++ snippets as programs: hello_vortexd (stubs), hello_client, hello_panel.
+add_subdirectory(examples)
 
 # Co-simulation master of the paper (adaptive step with rollback); needs no gRPC.
 add_library(vortexd_cosim src/master.cpp)
