@@ -50,4 +50,5 @@ if(VORTEXD_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+  add_subdirectory(tests/readme)  # Readme.*: the README's commands and snippets, run
 endif()
