@@ -336,9 +336,11 @@ def group_inventory(source, docs, runner):
             if homes:
                 print(f"C++ snippet `{first}` ...: in {', '.join(homes)}")
                 continue
-            parts = [contained(text, src)[1] for src in sources.values()]
+            missing = [line for line in text.splitlines() if no_space(line) and not any(
+                no_space(line) in no_space(src) for src in sources.values())]
             errors.append(f"{doc}: the C++ snippet beginning `{first}` is in none of "
-                          f"{', '.join(EXAMPLES)}; first part not found in each: {parts}")
+                          f"{', '.join(EXAMPLES)}" + (f"; no example has the line `{missing[0]}`"
+                                                      if missing else " (a line is missing or out of order)"))
     if errors:
         raise Failure("\n".join(errors))
 
