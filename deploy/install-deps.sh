@@ -12,6 +12,8 @@ packages=(
   nginx python3-yaml systemd
   python3-scipy python3-pip python3-setuptools python3-wheel util-linux
   libsqlite3-dev openssl clang libclang-rt-14-dev libomp-dev
+  # deploy/lint.sh, the lint stage of CI (.ci/run)
+  clang-format clang-tidy git
 )
 
 missing=()
