@@ -87,6 +87,8 @@ NOT_RUN = {
                               "Readme.MainJob",
     "deploy/test.sh": "a reference to the test command (`bash deploy/test.sh`, not run: above)",
     "deploy/run.sh": "a reference to the main job, run by Readme.MainJob as `bash deploy/run.sh`",
+    "deploy/lint.sh": "CI's lint stage, run by .ci/run: what it checks depends on the git history "
+                      "(the lines changed since a base), not on this build",
     ".ci/run": "CI itself (deploy/test.sh, which runs this test, then the sanitizer stages)",
     "build/release/bin/vortexd-kite": "without flags a 60 s flight: the main job, run by "
                                       "Readme.MainJob through deploy/run.sh with a short --time",
