@@ -14,6 +14,8 @@ packages=(
   libsqlite3-dev openssl clang libclang-rt-14-dev libomp-dev
   # deploy/lint.sh, the lint stage of CI (.ci/run)
   clang-format clang-tidy git
+  # the commands of deploy/README.md (metrics), run by tests/readme
+  curl
 )
 
 missing=()

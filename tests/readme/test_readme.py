@@ -1,12 +1,14 @@
 #!/usr/bin/python3
-"""Readme.<group>: every command and snippet of README.md runs as written.
+"""Readme.<group>: every command and snippet of README.md, client/python/README.md and
+deploy/README.md runs as written.
 
-What is extracted from README.md:
+What is extracted from each of DOCS:
 - every line of a fenced ```sh block (comments after `#` dropped), and every inline code span
   that is a command: its first word is a program (PROGRAMS) or a path into the repository or
   build/release/bin, and it has arguments, or it is itself a script or program path
   (`deploy/install-deps.sh`, `build/release/bin/vortexd-kite`). A span may wrap over lines;
-- every ```cpp block (a C++ snippet) and every ```python block (a Python snippet).
+- every ```cpp block (a C++ snippet) and every ```python block (a Python snippet, run against
+  a daemon).
 
 What is checked:
 - Readme.Inventory: every extracted command is either run by a group below (RUN, with what is
@@ -19,8 +21,10 @@ What is checked:
 
 Substitutions, the same everywhere: the port of 127.0.0.1:50051 is replaced by a free port
 (CTest runs tests in parallel and other daemons may run on the machine), `~` is a temporary
-HOME, `P` and `DIR` are temporary directories, and a daemon command that runs in the
-foreground is started, checked with vortexd-health and stopped with SIGTERM (exit 0).
+HOME, `P`, `DIR` and /var/lib/vortexd are temporary directories, an installed program
+(vortexd, vortexd-health) is the one in build/release/bin, and a daemon command that runs in
+the foreground is started, checked with vortexd-health and stopped with SIGTERM (exit 0).
+Output files go to a temporary directory, never into the source tree.
 
 Usage: test_readme.py --source-dir SRC --group {inventory,main_job,daemon,tools}
 The build is SRC/build/release (the README's commands name it).
@@ -38,7 +42,7 @@ import sys
 import tempfile
 import time
 
-DOCS = ["README.md"]
+DOCS = ["README.md", "client/python/README.md", "deploy/README.md"]
 
 # First words that make an inline code span a command (with arguments).
 PROGRAMS = {"bash", "sh", "sudo", "docker", "kubectl", "cmake", "ctest", "curl", "git", "pip",
@@ -78,6 +82,32 @@ RUN = {
     "~/vortexd-py client/python": (
         "daemon", "with HOME a temporary directory, from a directory holding a copy of "
         "client/python (pip builds in the source tree; the real one stays clean)"),
+    # client/python/README.md
+    "/usr/bin/python3 -m venv --system-site-packages ~/venv": ("daemon", "with HOME a temporary "
+                                                               "directory"),
+    "~/venv/bin/pip install --no-deps --no-build-isolation --no-index client/python": (
+        "daemon", "from a directory holding a copy of client/python, as the --target install"),
+    "/usr/bin/python3 -m vortexd.examples.polar --png polar.png": (
+        "daemon", "with the --target install on PYTHONPATH (as the README says) and "
+        "build/release/bin on PATH (\"starts its own daemon\": vortexd on PATH), in a temporary "
+        "directory"),
+    "/usr/bin/python3 -m vortexd.examples.cosim_spring --csv cosim.csv": (
+        "daemon", "as the polar example"),
+    "cmake --build build/release -j2 --target vortexd vortexd_py_reference": (
+        "tools", "as written (nothing to do after deploy/test.sh's build)"),
+    # deploy/README.md
+    "bash deploy/build.sh": ("main_job", "as written (installs nothing and builds nothing new "
+                                         "after deploy/test.sh's build)"),
+    "curl -s http://127.0.0.1:9464/metrics | grep -v '^#'": (
+        "daemon", "against the README's daemon command started with --metrics-listen on a free "
+        "port, which replaces 9464"),
+    "vortexd --listen 127.0.0.1:50051 --data-dir /var/lib/vortexd": (
+        "daemon", "as build/release/bin/vortexd, on a free port, /var/lib/vortexd a temporary "
+        "directory; the store sessions.db must be there after a step"),
+    "vortexd --help": ("daemon", "as build/release/bin/vortexd --help: must list --listen"),
+    "deploy/nginx/render.py --k8s-configmap -o deploy/k8s/base/router-configmap.yaml": (
+        "tools", "with -o a temporary file (not the committed one), which must equal "
+        "deploy/k8s/base/router-configmap.yaml"),
 }
 
 # Commands not run, with the reason.
@@ -107,6 +137,55 @@ NOT_RUN = {
         "a benchmark: each case runs at least 1 s per repetition (about 4 min), timings only",
     "ctest --output-on-failure -V -R <name>": "a template (<name>), and it would run CTest from "
                                               "inside CTest",
+    # client/python/README.md
+    "/usr/bin/python3 client/python/tools/generate_stubs.py":
+        "rewrites the committed stubs in the source tree; Python.stubs regenerates them into a "
+        "temporary directory and compares them byte for byte",
+    "ctest --test-dir build/release -R Python --output-on-failure":
+        "CTest inside CTest; the Python.* tests run in the same CTest run as this test",
+    "/usr/bin/python3 client/python/bench/bench_step.py --steps 100": "a benchmark: timings",
+    "pip install": "named as what not to do (Debian refuses it, PEP 668)",
+    "vortexd --listen 127.0.0.1:0 --port-file": "how the Python.* tests start their daemons "
+                                                "(--port-file takes a path); they run it",
+    # deploy/README.md
+    "sudo bash deploy/systemd/install.sh": "installs a systemd unit and /usr/local/bin/vortexd as "
+                                           "root; Deploy.SystemdUnit runs install.sh --root",
+    "journalctl -u vortexd -f": "the log of the installed unit (not installed here), followed "
+                                "forever",
+    "docker build -f deploy/docker/Dockerfile -t registry.example/vortexd:0.1.0 . && docker push "
+    "registry.example/vortexd:0.1.0": "needs Docker and a registry; Deploy.Dockerfile checks the "
+                                      "Dockerfile",
+    "docker build -f deploy/docker/Dockerfile -t vortexd:0.1.0 .": "needs a Docker daemon",
+    "docker run --rm -p 50051:50051 -p 9464:9464 --stop-timeout 45 -v "
+    "vortexd-data:/var/lib/vortexd vortexd:0.1.0": "needs a Docker daemon and the image",
+    "(cd deploy/k8s/base && kustomize edit set image vortexd=registry.example/vortexd:0.1.0)":
+        "edits the committed manifests, and kustomize is not installed",
+    "kubectl -n vortexd rollout status statefulset/vortexd": "needs a Kubernetes cluster",
+    "kubectl -n vortexd port-forward svc/vortexd-router 50051:50051": "needs a Kubernetes cluster",
+    "kubectl kustomize": "prose; Deploy.K8sManifests runs it when kubectl is installed",
+    "printf 'alice %s\\nbob %s\\n' \"$(openssl rand -hex 24)\" \"$(openssl rand -hex 24)\" > "
+    "/etc/vortexd/tokens": "writes /etc; Security.* and Python.security write their own token "
+                           "files",
+    "vortexd --listen 0.0.0.0:50051 --auth-tokens /etc/vortexd/tokens --tls-cert server.pem "
+    "--tls-key server.key [--tls-client-ca clients-ca.pem] [--max-sessions-per-owner 8]":
+        "a template ([optional] flags) that needs certificates and the token file above; "
+        "Security.* runs the daemon with tokens, TLS and mutual TLS",
+    "systemctl stop": "prose: what stopping the unit does (needs systemd as PID 1)",
+    "vortexd --replica-id R": "prose (R: a replica id); Deploy.MultiReplica runs three replicas",
+    "ctest --test-dir build/release -R Deploy": "CTest inside CTest; the Deploy.* tests run in the "
+                                                "same CTest run",
+    "tests/deploy/test_multi_replica.py --vortexd build/release/bin/vortexd --nginx "
+    "/usr/sbin/nginx --sessions 60 --steps 20 --keep /tmp/multi":
+        "the longer variant of Deploy.MultiReplica, which runs it with --sessions 30 --steps 3",
+    "build/release/bin/bench_persistence": "a benchmark: timings",
+    "tests/durability/soak.sh [ROUNDS] [KILLS]": "a template; a long soak of what "
+                                                 "Durability.CrashKill runs",
+    "tests/fuzz/run_fuzz.sh [SECONDS]": "a template; builds build/fuzz with clang (minutes); "
+                                        "Fuzz.Service and the sanitizer stage run it",
+    "deploy/test-sanitizers.sh": "a reference to the sanitizer stage (not run: see "
+                                 "`bash deploy/test-sanitizers.sh`)",
+    "tests/load/run_load.sh 60 32 [--data-dir DIR]": "a template; a 60 s load run of what "
+                                                     "Load.Kite32Clients runs for 10 s",
 }
 
 # The C++ snippets' programs: source (in the repository) -> (program in build/release/bin,
@@ -359,6 +438,8 @@ def group_main_job(source, docs, runner):
     if len(rows) < 100:
         raise Failure(f"kite.csv has {len(rows)} lines, expected one per accepted step")
 
+    runner.run("bash deploy/build.sh")
+
     short = runner.tmp / "short"
     stdout = runner.run("bash deploy/run.sh --time 10",
                         f"bash deploy/run.sh --time=0.3 --out={short} --no-plots")
@@ -369,22 +450,39 @@ def group_main_job(source, docs, runner):
     runner.finish("main_job")
 
 
-def group_daemon(source, docs, runner):
-    python = [text for commands, snippets in docs.values() for lang, text in snippets
-              if lang == "python"]
-    if len(python) != 1:
-        raise Failure(f"expected one Python snippet in README.md, found {len(python)}")
+def python_snippet(runner, doc, text, port, site):
+    print(f"\n+ /usr/bin/python3 (the Python snippet of {doc}, on port {port})", flush=True)
+    p = subprocess.run(["/usr/bin/python3", "-c", port_of(text, port)], cwd=runner.tmp, text=True,
+                       capture_output=True, timeout=300, env=runner.env(PYTHONPATH=str(site)))
+    print(p.stdout, end="")
+    print(p.stderr, end="", file=sys.stderr)
+    if p.returncode != 0:
+        raise Failure(f"the Python snippet of {doc} exited {p.returncode}")
+    return p.stdout
 
-    pip = ("/usr/bin/python3 -m pip install --no-deps --no-build-isolation --no-index --target "
-           "~/vortexd-py client/python")
+
+def python_installs(source, runner):
+    """The --target install (returns its directory) and the virtual environment."""
     copy = runner.tmp / "pip-src"
     shutil.copytree(source / "client/python", copy / "client/python",
                     ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
-    runner.run(pip, cwd=copy)
-    site = runner.home / "vortexd-py"
+    runner.run("/usr/bin/python3 -m pip install --no-deps --no-build-isolation --no-index "
+               "--target ~/vortexd-py client/python", cwd=copy)
+    runner.run("/usr/bin/python3 -m venv --system-site-packages ~/venv")
+    runner.run("~/venv/bin/pip install --no-deps --no-build-isolation --no-index client/python",
+               cwd=copy)
+    check = runner.home / "venv/bin/python"
+    if subprocess.run([str(check), "-c", "import vortexd.cosim"], cwd=runner.tmp).returncode:
+        raise Failure("the virtual environment cannot import vortexd")
+    return runner.home / "vortexd-py"
 
+
+def daemon_and_clients(docs, runner, site):
+    """The README's daemon with every client snippet against it, and its metrics."""
     command = "build/release/bin/vortexd --listen 127.0.0.1:50051 --max-sessions 16"
-    daemon = Daemon(runner, command, lambda port: port_of(command, port))
+    metrics = free_port()
+    daemon = Daemon(runner, command, lambda port: port_of(command, port) +
+                    f" --metrics-listen 127.0.0.1:{metrics}")
     try:
         runner.run("vortexd-health 127.0.0.1:50051",
                    port_of(f"{runner.bin}/vortexd-health 127.0.0.1:50051", daemon.port))
@@ -394,36 +492,64 @@ def group_daemon(source, docs, runner):
             raise Failure(f"the stub and the client-library snippets disagree: {stubs} {library}")
         if not (0.3 < stubs[-1] < 1.5):
             raise Failure(f"CL after 0.1 s at 10 deg = {stubs[-1]}: not plausible")
-
-        snippet = port_of(python[0], daemon.port)
-        print(f"\n+ /usr/bin/python3 (the README's Python snippet, on port {daemon.port})",
-              flush=True)
-        p = subprocess.run(["/usr/bin/python3", "-c", snippet], cwd=runner.tmp, text=True,
-                           capture_output=True, timeout=120, env=runner.env(PYTHONPATH=str(site)))
-        print(p.stdout, end="")
-        print(p.stderr, end="", file=sys.stderr)
-        if p.returncode != 0:
-            raise Failure(f"the Python snippet exited {p.returncode}")
-        cl = float(p.stdout.split()[0])
-        if abs(cl - stubs[0]) > 5e-5:
-            raise Failure(f"Python snippet CL {cl} differs from the first C++ step {stubs[0]}")
+        snippets = [(doc, text) for doc, (_, snips) in docs.items() for lang, text in snips
+                    if lang == "python"]
+        if [doc for doc, _ in snippets] != ["README.md", "client/python/README.md"]:
+            raise Failure(f"expected one Python snippet in each of README.md and "
+                          f"client/python/README.md, found {[d for d, _ in snippets]}")
+        for doc, text in snippets:
+            out = python_snippet(runner, doc, text, daemon.port, site)
+            if doc == "README.md" and abs(float(out.split()[0]) - stubs[0]) > 5e-5:
+                raise Failure(f"the Python snippet's CL {out.split()[0]} differs from the first "
+                              f"C++ step's {stubs[0]}")
+        curl = "curl -s http://127.0.0.1:9464/metrics | grep -v '^#'"
+        out = runner.run(curl, curl.replace("9464", str(metrics)))
+        if not re.search(r"^vortexd_steps_total(\{[^}]*\})? [1-9]", out, re.M):
+            raise Failure("the metrics do not count the steps just made (vortexd_steps_total)")
     finally:
         daemon.stop()
 
-    data = runner.tmp / "data"
-    data.mkdir()
-    command = "vortexd --data-dir DIR"
 
-    def durable(port):
-        return f"{runner.bin}/vortexd --data-dir {data} --listen 127.0.0.1:{port}"
-    daemon = Daemon(runner, command, durable)
-    try:
-        cl_values(runner.example("client/examples/hello_vortexd.cpp", daemon.address))
-    finally:
-        daemon.stop()
-    if not any(data.iterdir()):
-        raise Failure(f"--data-dir {data} holds no store after a run")
-    Daemon(runner, command, durable).stop()
+def durable_daemons(runner):
+    """README.md's `vortexd --data-dir DIR` and deploy/README.md's daemon on /var/lib/vortexd."""
+    for command, data in (("vortexd --data-dir DIR", runner.tmp / "data"),
+                          ("vortexd --listen 127.0.0.1:50051 --data-dir /var/lib/vortexd",
+                           runner.tmp / "var-lib-vortexd")):
+        data.mkdir()
+
+        def durable(port, command=command, data=data):
+            return port_of(command.replace("DIR", str(data)).replace(
+                "/var/lib/vortexd", str(data)).replace("vortexd ", f"{runner.bin}/vortexd ", 1)
+                + ("" if "--listen" in command else f" --listen {ADDRESS}"), port)
+        daemon = Daemon(runner, command, durable)
+        try:
+            cl_values(runner.example("client/examples/hello_vortexd.cpp", daemon.address))
+        finally:
+            daemon.stop()
+        if not (data / "sessions.db").is_file():
+            raise Failure(f"`{command}`: no store {data / 'sessions.db'} after a run")
+        Daemon(runner, command, durable).stop()  # restarts on its store
+
+
+def group_daemon(source, docs, runner):
+    site = python_installs(source, runner)
+    daemon_and_clients(docs, runner, site)
+    durable_daemons(runner)
+    if "--listen" not in runner.run("vortexd --help", f"{runner.bin}/vortexd --help"):
+        raise Failure("vortexd --help does not list --listen")
+
+    examples = runner.tmp / "examples"
+    examples.mkdir()
+    env = runner.env(PYTHONPATH=str(site), PATH=f"{runner.bin}:{os.environ['PATH']}")
+    out = runner.run("/usr/bin/python3 -m vortexd.examples.polar --png polar.png", cwd=examples,
+                     env=env)
+    if not re.search(r"^\s*10(\.0*)?\s+0\.75[0-9]*\s", out, re.M) or not (
+            examples / "polar.png").is_file():
+        raise Failure("the polar example: no CL 0.75.. at 10 deg, or no polar.png")
+    runner.run("/usr/bin/python3 -m vortexd.examples.cosim_spring --csv cosim.csv", cwd=examples,
+               env=env)
+    if len((examples / "cosim.csv").read_text().splitlines()) < 10:
+        raise Failure("the spring-mass example wrote no cosim.csv")
     runner.finish("daemon")
 
 
@@ -442,6 +568,13 @@ def group_tools(source, docs, runner):
     if not m or not (0.2 < float(m.group(1)) < 0.6):
         raise Failure("hello_panel: expected 't = 1.00 s  CL = ...' with 0.2 < CL < 0.6 "
                       "(5.7 deg after 100 steps)")
+
+    runner.run("cmake --build build/release -j2 --target vortexd vortexd_py_reference")
+    command = "deploy/nginx/render.py --k8s-configmap -o deploy/k8s/base/router-configmap.yaml"
+    rendered = runner.tmp / "router-configmap.yaml"
+    runner.run(command, command.replace("deploy/k8s/base/router-configmap.yaml", str(rendered)))
+    if rendered.read_text() != (source / "deploy/k8s/base/router-configmap.yaml").read_text():
+        raise Failure("render.py --k8s-configmap differs from deploy/k8s/base/router-configmap.yaml")
 
     prefix = runner.tmp / "prefix"
     runner.run("cmake --install build/release --prefix P",
