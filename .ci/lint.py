@@ -136,6 +136,7 @@ def translation_units(changed):
         path = pathlib.Path(entry["directory"], entry["file"]).resolve()
         if ROOT in path.parents and BUILD not in path.parents:
             compiled.add(str(path.relative_to(ROOT)))
+    headers = [h for h in git("ls-files", "*.h", "*.hpp").splitlines()]
     units, skipped = {}, []
     for name in changed:
         if name.endswith((".cpp", ".cc")):
@@ -147,11 +148,17 @@ def translation_units(changed):
         if not name.endswith((".h", ".hpp")):
             continue
         # A unit that is run anyway, else the header's own .cpp (wake.h: wake.cpp), else one in
-        # the header's top directory, else any.
+        # the header's top directory, else any; a header included only through other headers
+        # (step_hook.h through daemon.h) is reached through them, nearest first.
         top, stem = name.split("/")[0], pathlib.PurePosixPath(name).stem
-        includers = sorted((tu for tu in compiled if includes(tu, name)),
-                           key=lambda tu: (tu not in units, pathlib.PurePosixPath(tu).stem != stem,
-                                           not tu.startswith(top + "/"), tu))
+        frontier, seen, includers = [name], {name}, []
+        while frontier and not includers:
+            includers = [tu for tu in compiled if any(includes(tu, h) for h in frontier)]
+            frontier = [h for h in headers if h not in seen and any(includes(h, f)
+                                                                     for f in frontier)]
+            seen.update(frontier)
+        includers.sort(key=lambda tu: (tu not in units, pathlib.PurePosixPath(tu).stem != stem,
+                                       not tu.startswith(top + "/"), tu))
         if includers:
             units.setdefault(includers[0], set()).add(name)
         else:
