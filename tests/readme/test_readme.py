@@ -13,11 +13,13 @@ What is extracted from each of DOCS:
 What is checked:
 - Readme.Inventory: every extracted command is either run by a group below (RUN, with what is
   shortened and why) or listed in NOT_RUN with the reason; every entry of RUN and NOT_RUN is
-  still in the README (no stale entries). Every C++ snippet is in one of the example sources
+  still in one of DOCS (no stale entries). Every C++ snippet is in one of the example sources
   of EXAMPLES (whitespace aside; its blank-line-separated parts in order), each example is
   compiled by this build (compile_commands.json) and run by a group below.
 - Readme.MainJob, Readme.Daemon, Readme.Tools: run the commands of RUN (from the repository
-  root, as a user would) and the example programs, and check what they print and write.
+  root, as a user would, unless RUN says otherwise) and the example programs of EXAMPLES, and
+  check what they print and write; each fails when one of its RUN commands or examples was not
+  run.
 
 Substitutions, the same everywhere: the port of 127.0.0.1:50051 is replaced by a free port
 (CTest runs tests in parallel and other daemons may run on the machine), `~` is a temporary
@@ -293,6 +295,7 @@ class Runner:
         return p.stdout
 
     def example(self, source, *args, timeout=600):
+        self.ran.add(source)
         program = self.bin / EXAMPLES[source][0]
         cmd = [str(program), *args]
         print(f"\n+ {' '.join(cmd)}    (the snippet of {source})", flush=True)
@@ -305,8 +308,9 @@ class Runner:
 
     def finish(self, group):
         missing = [c for c, (g, _) in RUN.items() if g == group and c not in self.ran]
+        missing += [e for e, (_, g) in EXAMPLES.items() if g == group and e not in self.ran]
         if missing:
-            raise Failure(f"group {group}: RUN entries not run: {missing}")
+            raise Failure(f"group {group}: RUN entries or examples not run: {missing}")
 
 
 def free_port():
