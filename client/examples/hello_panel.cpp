@@ -25,10 +25,11 @@ int main() {
   Body body{"wing", {build_wing(spec)}, {}};
   body.reference.area = 6.0;
   auto model = std::make_shared<const Model>(std::vector<Body>{body});
-  Solver solver(model, Options{});
+  Solver solver(model, Options{});                // immutable: model and options
+  Workspace workspace = solver.make_workspace();  // the caches, owned by the caller
   State state = solver.initial_state();
-  state.wind = Vector3(30.0, 0.0, 3.0);                    // m/s, world frame
-  for (int k = 0; k < 100; ++k) solver.step(state, 0.01);  // impulsive start, free wake
+  state.wind = Vector3(30.0, 0.0, 3.0);  // m/s, world frame
+  for (int k = 0; k < 100; ++k) solver.step(workspace, state, 0.01);  // impulsive start, free wake
   const BodyLoads loads = compute_loads(*model, state, solver.options().density)[0];
   // README snippet ends
   std::printf("t = %.2f s  CL = %.4f  force = (%.2f, %.2f, %.2f) N\n", state.time, loads.CL(),

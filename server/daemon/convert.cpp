@@ -460,7 +460,10 @@ session::BodySetup body(const v1::BodySpec& b, const std::string& path, PanelBud
   return out;
 }
 
-panel::Options options(const v1::CreateSessionRequest& r, const session::Limits& limits) {
+// Conversion only: proto defaults (0 = the engine's default) and types. The engine's rules are
+// Options::validate()'s and the session limits (and the default thread count) the session's,
+// both checked in Session's constructor.
+panel::Options options(const v1::CreateSessionRequest& r) {
   panel::Options o;
   if (r.density() != 0.0) o.density = r.density();
 

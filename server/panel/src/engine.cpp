@@ -47,16 +47,6 @@ PanelData panel_of(const Surface& surface, const std::vector<Vector3>& nodes, in
   return make_panel(corners, c);
 }
 
-Vector3 body_point_velocity(const BodyState& bs, const Vector3& x) {
-  return bs.velocity + bs.angular_velocity.cross(x - bs.pose.position);
-}
-
-Eigen::Isometry3d body_transform(const BodyState& bs) {
-  Pose p = bs.pose;
-  p.attitude.normalize();
-  return p.transform();
-}
-
 double row_length(const Options& options, const WakeTopology& topo) {
   return options.wake.row_length > 0 ? options.wake.row_length : 0.1 * topo.mean_chord;
 }

@@ -54,11 +54,19 @@ const std::vector<Vector3>& surface_nodes(const Body& body, const BodyState& bs,
 PanelData panel_of(const Surface& surface, const std::vector<Vector3>& nodes, int i,
                    const Eigen::Isometry3d& t);
 
+// Inline: tiny, and called per panel from several phase files.
+
 /// Rigid-body velocity of the point x (W) of a body, m/s.
-Vector3 body_point_velocity(const BodyState& bs, const Vector3& x);
+inline Vector3 body_point_velocity(const BodyState& bs, const Vector3& x) {
+  return bs.velocity + bs.angular_velocity.cross(x - bs.pose.position);
+}
 
 /// B -> W with the attitude normalised.
-Eigen::Isometry3d body_transform(const BodyState& bs);
+inline Eigen::Isometry3d body_transform(const BodyState& bs) {
+  Pose p = bs.pose;
+  p.attitude.normalize();
+  return p.transform();
+}
 
 /// Effective row length of a wake, m: options.wake.row_length, or 0.1 x the surface's mean
 /// chord for 0. The one place this default is applied.

@@ -239,20 +239,6 @@ void convect_wakes(const Context& ctx, State& next, double dt) {
   for (std::size_t k = 0; k < free_nodes.size(); ++k) *free_nodes[k] += dt * u[k];
 }
 
-// 2. Rigid motion of the bodies over dt with constant velocities.
-void move_bodies(State& next, double dt) {
-  for (auto& bs : next.bodies) {
-    bs.pose.position += dt * bs.velocity;
-    const double angle = bs.angular_velocity.norm() * dt;
-    if (angle > 0) {
-      const Eigen::Quaterniond dq(Eigen::AngleAxisd(angle, bs.angular_velocity.normalized()));
-      bs.pose.attitude = (dq * bs.pose.attitude.normalized()).normalized();
-    }
-  }
-  next.time += dt;
-  next.step_index += 1;
-}
-
 // 3. Trailing-edge rows follow the bodies; shed and coarsen. What the merging changed goes to
 // *change.
 void shed_wakes(const Context& ctx, State& next, double dt, WakeChange* change) {
@@ -386,7 +372,20 @@ SolveSummary Solver::step(Workspace& workspace, State& state, double dt,
   start_wakes(ctx, next);
   convect_wakes(ctx, next, dt);
   poll();
-  move_bodies(next, dt);
+  // 2. Rigid motion of the bodies over dt with constant velocities. Written here, not in a
+  // function of its own: GCC fuses the quaternion product's multiply-adds (FMA) differently
+  // when it is out of line, and the attitude then differs from the unsplit engine's in the last
+  // bit.
+  for (auto& bs : next.bodies) {
+    bs.pose.position += dt * bs.velocity;
+    const double angle = bs.angular_velocity.norm() * dt;
+    if (angle > 0) {
+      const Eigen::Quaterniond dq(Eigen::AngleAxisd(angle, bs.angular_velocity.normalized()));
+      bs.pose.attitude = (dq * bs.pose.attitude.normalized()).normalized();
+    }
+  }
+  next.time += dt;
+  next.step_index += 1;
   WakeChange change;
   shed_wakes(ctx, next, dt, &change);
   const double wake_seconds = seconds_since(t0);
