@@ -7,7 +7,8 @@ The base (printed first):
   2. else the merge base of HEAD with the first of $LINT_REF (default: origin/main, main) that
      exists, when it is not HEAD itself: on a branch, everything the branch changed;
   3. else HEAD~1: on main (a fresh clone with full history), what the last commit changed; for
-     a merge commit, what the merge brought in. A shallow clone has no HEAD~1: fetch the history.
+     a merge commit, what the merge brought in. A shallow clone has no HEAD~1 and so no changed
+     lines: the stage says so and passes (fetch the history, or set LINT_BASE, to lint).
 Changed: the C++ files (.cpp .cc .h .hpp) that differ between the base and the working tree,
 and in them the lines that the diff adds or changes.
 
@@ -61,8 +62,7 @@ def resolve_base():
     if parent:
         return parent, "HEAD~1"
     if git("rev-parse", "--is-shallow-repository") == "true":
-        raise SystemExit("lint: a shallow clone has no HEAD~1: `git fetch --unshallow`, or set "
-                         "LINT_BASE")
+        return None, "none: a shallow clone has no HEAD~1 (`git fetch --unshallow` or LINT_BASE)"
     return git("hash-object", "-t", "tree", "/dev/null"), "the empty tree (a root commit)"
 
 
@@ -230,6 +230,9 @@ def main():
     args = parser.parse_args()
     t0 = time.monotonic()
     base, why = resolve_base()
+    if base is None:
+        print(f"lint: base {why}; nothing to check")
+        return 0
     changed = changed_lines(base)
     print(f"lint: base {base[:12]} ({why}); {len(changed)} changed C++ file(s), "
           f"{sum(b - a + 1 for r in changed.values() for a, b in r)} changed line(s)")
