@@ -1,11 +1,12 @@
 import sys, subprocess, time, os, shutil
-sys.path.insert(0, '/work/main/client/python')
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
+sys.path.insert(0, os.path.join(ROOT, 'client', 'python'))
 import vortexd
 from vortexd import specs
 d = sys.argv[1]
 def daemon(data):
     if os.path.exists(d + '/port'): os.remove(d + '/port')
-    p = subprocess.Popen(['/work/main/build/release/bin/vortexd', '--listen', '127.0.0.1:0', '--port-file', d + '/port', '--data-dir', data, '--log-level', 'warn'])
+    p = subprocess.Popen([os.path.join(ROOT, 'build', 'release', 'bin', 'vortexd'), '--listen', '127.0.0.1:0', '--port-file', d + '/port', '--data-dir', data, '--log-level', 'warn'])
     for _ in range(200):
         if os.path.exists(d + '/port') and open(d + '/port').read().strip(): break
         time.sleep(0.05)
