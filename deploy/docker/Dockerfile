@@ -23,7 +23,7 @@ FROM debian:bookworm AS runtime
 RUN apt-get update \
     && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
        libgrpc++1.51 libgrpc29 libprotobuf32 libabsl20220623 libre2-9 libc-ares2 libssl3 \
-       libspdlog1.10 libfmt9 libgomp1 libsqlite3-0 \
+       libspdlog1.10 libfmt9 libgomp1 libsqlite3-0 libsleef3 \
     && rm -rf /var/lib/apt/lists/* \
     && groupadd --system --gid 10001 vortexd \
     && useradd --system --uid 10001 --gid 10001 --home-dir /var/lib/vortexd --no-create-home \

@@ -3,6 +3,7 @@
 set(VORTEXD_PANEL_SOURCES
   src/surface.cpp
   src/influence.cpp
+  src/influence_batch.cpp
   src/body.cpp
   src/airfoil.cpp
   src/wing.cpp
@@ -34,7 +35,12 @@ add_library(vortexd::panel ALIAS vortexd_panel)
 target_include_directories(vortexd_panel PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(vortexd_panel PUBLIC Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX)
+# SLEEF (Debian's libsleef-dev): the vectorised atan2 and log of the batched kernels
+# (src/influence_batch.cpp). Linked by name, so that the installed package asks for -lsleef.
+find_path(VORTEXD_SLEEF_INCLUDE sleef.h REQUIRED)
+find_library(VORTEXD_SLEEF_LIBRARY sleef REQUIRED)
+target_include_directories(vortexd_panel PRIVATE ${VORTEXD_SLEEF_INCLUDE})
+target_link_libraries(vortexd_panel PUBLIC Eigen3::Eigen PRIVATE OpenMP::OpenMP_CXX sleef)
 target_compile_features(vortexd_panel PUBLIC cxx_std_20)
 set_target_properties(vortexd_panel PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

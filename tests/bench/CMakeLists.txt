@@ -2,6 +2,7 @@ find_package(benchmark REQUIRED)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_panel.cpp)
   add_executable(bench_panel bench_panel.cpp)
   target_link_libraries(bench_panel PRIVATE vortexd::panel benchmark::benchmark OpenMP::OpenMP_CXX)
+  target_include_directories(bench_panel PRIVATE ${PROJECT_SOURCE_DIR}/server/panel/src)
 endif()
 # bench_service: Step through the real daemon over localhost gRPC against the same step in process.
 if(TARGET vortexd AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_service.cpp)

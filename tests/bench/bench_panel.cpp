@@ -29,6 +29,8 @@
 #include "vortexd/panel/solver.h"
 #include "vortexd/panel/state.h"
 #include "vortexd/panel/wing.h"
+// internal: the batched kernels (server/panel/src)
+#include "influence_batch.h"
 
 namespace vp = vortexd::panel;
 
@@ -329,6 +331,38 @@ void kernel_doublet_velocity(benchmark::State& st, const std::vector<vp::Vector3
   st.SetItemsProcessed(st.iterations() * static_cast<int64_t>(points.size()));
 }
 
+// The batched kernel (influence_batch.h: four points at once, SLEEF atan2/log) on the same points
+// as the scalar cases above, so the two are compared in one run.
+void kernel_batch(benchmark::State& st, const std::vector<vp::Vector3>& points, bool source) {
+  const vp::PanelData& p = kernel_panel();
+  const vp::detail::PointSet set(points);
+  const int n = set.size();
+  std::vector<double> s(n), d(n);
+  for (auto _ : st) {
+    vp::detail::panel_potentials(p, set, 0, n, kFarFieldRatio, source ? s.data() : nullptr,
+                                 d.data());
+    benchmark::DoNotOptimize(s.data());
+    benchmark::DoNotOptimize(d.data());
+    benchmark::ClobberMemory();
+  }
+  st.SetItemsProcessed(st.iterations() * static_cast<int64_t>(points.size()));
+}
+
+void BM_KernelBatchSourceDoubletNear(benchmark::State& st) { kernel_batch(st, near_points(), true); }
+void BM_KernelBatchSourceDoubletFar(benchmark::State& st) { kernel_batch(st, far_points(), true); }
+void BM_KernelBatchDoubletNear(benchmark::State& st) { kernel_batch(st, near_points(), false); }
+
+void BM_KernelDoubletNear(benchmark::State& st) {
+  const vp::PanelData& p = kernel_panel();
+  for (auto _ : st) {
+    for (const vp::Vector3& x : near_points()) {
+      double d = vp::doublet_potential(p, x, kFarFieldRatio);
+      benchmark::DoNotOptimize(d);
+    }
+  }
+  st.SetItemsProcessed(st.iterations() * static_cast<int64_t>(near_points().size()));
+}
+
 void BM_KernelSourceDoubletNear(benchmark::State& st) { kernel_source_doublet(st, near_points()); }
 void BM_KernelSourceDoubletFar(benchmark::State& st) { kernel_source_doublet(st, far_points()); }
 void BM_KernelDoubletVelocityNear(benchmark::State& st) { kernel_doublet_velocity(st, near_points()); }
@@ -370,6 +404,10 @@ BENCHMARK(BM_UnsteadyStep)
     ->Iterations(3);
 BENCHMARK(BM_KernelSourceDoubletNear)->Unit(benchmark::kNanosecond)->MinTime(0.2);
 BENCHMARK(BM_KernelSourceDoubletFar)->Unit(benchmark::kNanosecond)->MinTime(0.2);
+BENCHMARK(BM_KernelBatchSourceDoubletNear)->Unit(benchmark::kNanosecond)->MinTime(0.2);
+BENCHMARK(BM_KernelBatchSourceDoubletFar)->Unit(benchmark::kNanosecond)->MinTime(0.2);
+BENCHMARK(BM_KernelDoubletNear)->Unit(benchmark::kNanosecond)->MinTime(0.2);
+BENCHMARK(BM_KernelBatchDoubletNear)->Unit(benchmark::kNanosecond)->MinTime(0.2);
 BENCHMARK(BM_KernelDoubletVelocityNear)->Unit(benchmark::kNanosecond)->MinTime(0.2);
 BENCHMARK(BM_KernelDoubletVelocityFar)->Unit(benchmark::kNanosecond)->MinTime(0.2);
 

@@ -1,8 +1,10 @@
 #include "assembly.h"
 
 #include <algorithm>
+#include <array>
 
 #include "body_cache.h"
+#include "influence_batch.h"
 
 namespace vortexd::panel::detail {
 
@@ -21,12 +23,10 @@ Eigen::VectorXd self_blocks(const Context& ctx, const Eigen::VectorXd& sigma, Ei
   return source_rhs;
 }
 
-// Row by row: the cross-body doublet entries of A, the Kutta-row potentials (kutta_col) and the
-// right-hand side of the other bodies' sources and the frozen wake rows (returned); Marcov: the
-// wake's velocities into *system.
-Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const WakePanels& wake,
-                               const Eigen::VectorXd& sigma, Eigen::MatrixXd& A,
-                               Eigen::MatrixXd& kutta_col, System& system) {
+// Marcov: the velocity of each Kutta-row panel (system.kutta_velocity) and of the frozen wake
+// (system.wake_velocity) at the collocation points; zero-sized / zero without Marcov.
+void wake_velocities(const Context& ctx, const World& world, const WakePanels& wake,
+                     System& system) {
   const double ffr = ctx.options.solver.far_field_ratio;
   const bool marcov = ctx.options.solver.surface_velocity == SurfaceVelocity::kMarcov;
   const int n = ctx.model.panel_count();
@@ -35,36 +35,67 @@ Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const Wak
   std::vector<Vector3>& wake_w = system.wake_velocity;
   kutta_vel.resize(marcov ? static_cast<std::size_t>(n) * nk : 0);
   wake_w.assign(n, Vector3::Zero());
-  Eigen::VectorXd wake_rhs = Eigen::VectorXd::Zero(n);
+  if (!marcov) return;
 #pragma omp parallel for schedule(dynamic, 8) if (ctx.threads > 1) num_threads(ctx.threads)
   for (int i = 0; i < n; ++i) {
     const Vector3& x = world.panels[i].centroid;
-    const int bi = world.body_of[i];
-    double r_i = 0.0;
-    for (int j = 0; j < n; ++j) {
-      if (world.body_of[j] == bi) continue;
-      double s, d;
-      source_doublet_potential(world.panels[j], x, ffr, &s, &d);
-      A(i, j) = d;
-      r_i -= s * sigma[j];
-    }
     Vector3 w = Vector3::Zero();
     for (std::size_t k = 0; k < wake.panels.size(); ++k) {
       const PanelData& p = wake.panels[k];
-      const double d = doublet_potential(p, x, ffr);
-      if (wake.kutta[k] >= 0) {
-        kutta_col(i, wake.kutta[k]) = d;
-        if (marcov)
-          kutta_vel[static_cast<std::size_t>(i) * nk + wake.kutta[k]] =
-              doublet_velocity(p, x, ffr, wake.core[k]);
-      } else {
-        r_i -= d * wake.strength[k];
-        if (marcov) w += wake.strength[k] * doublet_velocity(p, x, ffr, wake.core[k]);
-      }
+      if (wake.kutta[k] >= 0)
+        kutta_vel[static_cast<std::size_t>(i) * nk + wake.kutta[k]] =
+            doublet_velocity(p, x, ffr, wake.core[k]);
+      else
+        w += wake.strength[k] * doublet_velocity(p, x, ffr, wake.core[k]);
     }
-    wake_rhs[i] = r_i;
     wake_w[i] = w;
   }
+}
+
+// The rows in chunks of kChunk collocation points, each chunk computed by one thread with the
+// panels in a fixed order: the cross-body doublet entries of A, the Kutta-row potentials
+// (kutta_col) and the right-hand side of the other bodies' sources and the frozen wake rows
+// (returned). Results do not depend on the thread count. Marcov: the wake's velocities into
+// *system.
+constexpr int kChunk = 32;
+
+Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const WakePanels& wake,
+                               const Eigen::VectorXd& sigma, Eigen::MatrixXd& A,
+                               Eigen::MatrixXd& kutta_col, System& system) {
+  const double ffr = ctx.options.solver.far_field_ratio;
+  const int n = ctx.model.panel_count();
+  const int nb = static_cast<int>(ctx.model.bodies().size());
+  Eigen::VectorXd wake_rhs = Eigen::VectorXd::Zero(n);
+  const PointSet points = PointSet::centroids(world.panels);
+  const int chunks = (n + kChunk - 1) / kChunk;
+#pragma omp parallel for schedule(dynamic, 1) if (ctx.threads > 1) num_threads(ctx.threads)
+  for (int c = 0; c < chunks; ++c) {
+    const int i0 = c * kChunk, i1 = std::min(n, i0 + kChunk);
+    std::array<double, kChunk> r{}, s{}, d{};
+    for (int b = 0; b < nb; ++b) {
+      const int j0 = ctx.model.body_begin(b), j1 = ctx.model.body_end(b);
+      if (world.body_of[i0] == b && world.body_of[i1 - 1] == b) continue;  // own block only
+      for (int j = j0; j < j1; ++j) {
+        panel_potentials(world.panels[j], points, i0, i1, ffr, s.data(), d.data());
+        for (int i = i0; i < i1; ++i) {
+          if (world.body_of[i] == b) continue;
+          A(i, j) = d[i - i0];
+          r[i - i0] -= s[i - i0] * sigma[j];
+        }
+      }
+    }
+    for (std::size_t k = 0; k < wake.panels.size(); ++k) {
+      panel_potentials(wake.panels[k], points, i0, i1, ffr, nullptr, d.data());
+      if (wake.kutta[k] >= 0) {
+        for (int i = i0; i < i1; ++i) kutta_col(i, wake.kutta[k]) = d[i - i0];
+      } else {
+        const double mu = wake.strength[k];
+        for (int i = i0; i < i1; ++i) r[i - i0] -= d[i - i0] * mu;
+      }
+    }
+    for (int i = i0; i < i1; ++i) wake_rhs[i] = r[i - i0];
+  }
+  wake_velocities(ctx, world, wake, system);
   return wake_rhs;
 }
 
@@ -111,15 +142,21 @@ Eigen::VectorXd remesh_rhs(const Context& ctx, const World& world, const WakeCha
   const double ffr = ctx.options.solver.far_field_ratio;
   const int n = ctx.model.panel_count();
   Eigen::VectorXd out = Eigen::VectorXd::Zero(n);
-#pragma omp parallel for schedule(static) if (ctx.threads > 1) num_threads(ctx.threads)
-  for (int i = 0; i < n; ++i) {
-    const Vector3& x = world.panels[i].centroid;
-    double r = 0.0;
-    for (std::size_t k = 0; k < remesh.removed.size(); ++k)
-      r += remesh.removed_strength[k] * doublet_potential(remesh.removed[k], x, ffr);
-    for (std::size_t k = 0; k < remesh.added.size(); ++k)
-      r -= remesh.added_strength[k] * doublet_potential(remesh.added[k], x, ffr);
-    out[i] = r;
+  const PointSet points = PointSet::centroids(world.panels);
+  const int chunks = (n + kChunk - 1) / kChunk;
+#pragma omp parallel for schedule(dynamic, 1) if (ctx.threads > 1) num_threads(ctx.threads)
+  for (int c = 0; c < chunks; ++c) {
+    const int i0 = c * kChunk, i1 = std::min(n, i0 + kChunk);
+    std::array<double, kChunk> r{}, d{};
+    for (std::size_t k = 0; k < remesh.removed.size(); ++k) {
+      panel_potentials(remesh.removed[k], points, i0, i1, ffr, nullptr, d.data());
+      for (int i = i0; i < i1; ++i) r[i - i0] += remesh.removed_strength[k] * d[i - i0];
+    }
+    for (std::size_t k = 0; k < remesh.added.size(); ++k) {
+      panel_potentials(remesh.added[k], points, i0, i1, ffr, nullptr, d.data());
+      for (int i = i0; i < i1; ++i) r[i - i0] -= remesh.added_strength[k] * d[i - i0];
+    }
+    for (int i = i0; i < i1; ++i) out[i] = r[i - i0];
   }
   return out;
 }

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <functional>
 
+#include "influence_batch.h"
+
 namespace vortexd::panel::detail {
 
 // Surface-gradient weights of one body, from its body-frame panels: grad(mu)_i =
@@ -133,24 +135,21 @@ void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector
       c.Vsm.resize(0, 0);
     }
     // Column-major storage: fill column j (source panel) for all rows i in one task.
+    const PointSet points = PointSet::centroids(panels);
 #pragma omp parallel for schedule(dynamic, 8) if (ctx.threads > 1) num_threads(ctx.threads)
     for (int j = 0; j < n; ++j) {
       const PanelData& pj = panels[j];
+      panel_potentials(pj, points, 0, n, ffr, &c.S(0, j), &c.D(0, j));
+      c.D(j, j) = 0.0;  // set below from the closed-surface identity
+      if (!marcov) continue;
       for (int i = 0; i < n; ++i) {
         const Vector3& x = panels[i].centroid;
-        double s, d;
-        source_doublet_potential(pj, x, ffr, &s, &d);
-        if (i == j) d = 0.0;  // set below from the closed-surface identity
-        c.S(i, j) = s;
-        c.D(i, j) = d;
-        if (marcov) {
-          const Vector3 vd = doublet_velocity(pj, x, ffr, 0.0);
-          const Vector3 vs = source_velocity(pj, x, ffr, 0.0);
-          c.Vdl(i, j) = vd.dot(l[i]);
-          c.Vdm(i, j) = vd.dot(m[i]);
-          c.Vsl(i, j) = vs.dot(l[i]);
-          c.Vsm(i, j) = vs.dot(m[i]);
-        }
+        const Vector3 vd = doublet_velocity(pj, x, ffr, 0.0);
+        const Vector3 vs = source_velocity(pj, x, ffr, 0.0);
+        c.Vdl(i, j) = vd.dot(l[i]);
+        c.Vdm(i, j) = vd.dot(m[i]);
+        c.Vsl(i, j) = vs.dot(l[i]);
+        c.Vsm(i, j) = vs.dot(m[i]);
       }
     }
     // Self term: the doublet sheet of a closed surface sums to -1 at an inner point, so
