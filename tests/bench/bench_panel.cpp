@@ -348,7 +348,9 @@ void kernel_batch(benchmark::State& st, const std::vector<vp::Vector3>& points, 
   st.SetItemsProcessed(st.iterations() * static_cast<int64_t>(points.size()));
 }
 
-void BM_KernelBatchSourceDoubletNear(benchmark::State& st) { kernel_batch(st, near_points(), true); }
+void BM_KernelBatchSourceDoubletNear(benchmark::State& st) {
+  kernel_batch(st, near_points(), true);
+}
 void BM_KernelBatchSourceDoubletFar(benchmark::State& st) { kernel_batch(st, far_points(), true); }
 void BM_KernelBatchDoubletNear(benchmark::State& st) { kernel_batch(st, near_points(), false); }
 

@@ -17,21 +17,21 @@ namespace {
 
 std::vector<vp::PanelData> test_panels() {
   std::vector<vp::PanelData> out;
-  out.push_back(vp::make_panel({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(1, 0.5, 0),
-                                Vector3(0, 0.5, 0)},
-                               4));  // planar rectangle
-  out.push_back(vp::make_panel({Vector3(0, 0, 0), Vector3(1, 0, 0.1), Vector3(1.1, 0.6, -0.05),
-                                Vector3(-0.1, 0.5, 0.08)},
-                               4));  // twisted quadrilateral
-  out.push_back(vp::make_panel({Vector3(0, 0, 0), Vector3(0.7, 0.1, 0), Vector3(0.2, 0.9, 0.1),
-                                Vector3::Zero()},
-                               3));  // triangle
-  out.push_back(vp::make_panel({Vector3(0, 0, 0), Vector3(3, 0, 0), Vector3(3, 0.01, 0.001),
-                                Vector3(0, 0.01, 0)},
-                               4));  // long sliver (a trailing-edge panel)
-  out.push_back(vp::make_panel({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(1, 1, 0.9),
-                                Vector3(0, 1, 0)},
-                               4));  // strongly folded: points in its concave wedge see > 2 pi
+  out.push_back(
+      vp::make_panel({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(1, 0.5, 0), Vector3(0, 0.5, 0)},
+                     4));  // planar rectangle
+  out.push_back(vp::make_panel(
+      {Vector3(0, 0, 0), Vector3(1, 0, 0.1), Vector3(1.1, 0.6, -0.05), Vector3(-0.1, 0.5, 0.08)},
+      4));  // twisted quadrilateral
+  out.push_back(vp::make_panel(
+      {Vector3(0, 0, 0), Vector3(0.7, 0.1, 0), Vector3(0.2, 0.9, 0.1), Vector3::Zero()},
+      3));  // triangle
+  out.push_back(vp::make_panel(
+      {Vector3(0, 0, 0), Vector3(3, 0, 0), Vector3(3, 0.01, 0.001), Vector3(0, 0.01, 0)},
+      4));  // long sliver (a trailing-edge panel)
+  out.push_back(
+      vp::make_panel({Vector3(0, 0, 0), Vector3(1, 0, 0), Vector3(1, 1, 0.9), Vector3(0, 1, 0)},
+                     4));  // strongly folded: points in its concave wedge see > 2 pi
   return out;
 }
 
@@ -53,8 +53,8 @@ std::vector<Vector3> test_points(const vp::PanelData& p, std::mt19937& rng) {
   for (int k = 0; k < p.corners; ++k) {
     const Vector3 a = p.flat[k], b = p.flat[(k + 1) % p.corners];
     // (Not on the corners or edges themselves: the doublet is undefined there.)
-    x.push_back(a + 1.5 * (b - a));        // on the edge's line, outside the segment
-    x.push_back(a + 1e-3 * (a - p.centroid));  // just outside a corner
+    x.push_back(a + 1.5 * (b - a));                // on the edge's line, outside the segment
+    x.push_back(a + 1e-3 * (a - p.centroid));      // just outside a corner
     x.push_back(0.5 * (a + b) + 1e-3 * p.normal);  // just above the edge
   }
   // Above the fold (the split diagonal) on both sides, close and far.
@@ -94,7 +94,8 @@ TEST(InfluenceBatch, MatchesTheScalarKernelEverywhere) {
         // On the sheet itself (height zero to rounding) the doublet is +-1/2, its sign that of a
         // rounding error in either kernel: both limits are right there.
         const double height = std::abs((x[i] - p.centroid).dot(p.normal));
-        const bool on_sheet = height < 1e-12 * p.diameter && std::abs(std::abs(d[i] - ed) - 1) < 1e-9;
+        const bool on_sheet =
+            height < 1e-12 * p.diameter && std::abs(std::abs(d[i] - ed) - 1) < 1e-9;
         // Within a diameter of a thin or twisted panel the solid-angle formula itself loses up
         // to six digits (the sliver's centroid is 5e-4 m off its triangles, 3 m long): there
         // the two kernels agree to 1e-9 of the value's range (|Omega / 4 pi| <= 1/2).

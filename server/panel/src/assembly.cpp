@@ -45,8 +45,7 @@ void wake_velocities(const Context& ctx, const World& world, const WakePanels& w
       if (wake.kutta[k] >= 0)
         kutta_vel[static_cast<std::size_t>(i) * nk + wake.kutta[k]] =
             doublet_velocity(p, x, ffr, wake.core[k]);
-      else
-        w += wake.strength[k] * doublet_velocity(p, x, ffr, wake.core[k]);
+      else w += wake.strength[k] * doublet_velocity(p, x, ffr, wake.core[k]);
     }
     wake_w[i] = w;
   }

@@ -79,15 +79,15 @@ inline V polygon_solid_angle(const Vec3* r, const V* l, int corners) {
   const V x = x1 * x2 - y1 * y2, y = x1 * y2 + x2 * y1;
   V theta = Sleef_atan2d4_u35avx2(y, x);
   const V zero = _mm256_setzero_pd();
-  const V both_up = _mm256_and_pd(_mm256_cmp_pd(y1, zero, _CMP_GT_OQ),
-                                  _mm256_cmp_pd(y2, zero, _CMP_GT_OQ));
-  const V both_down = _mm256_and_pd(_mm256_cmp_pd(y1, zero, _CMP_LT_OQ),
-                                    _mm256_cmp_pd(y2, zero, _CMP_LT_OQ));
+  const V both_up =
+      _mm256_and_pd(_mm256_cmp_pd(y1, zero, _CMP_GT_OQ), _mm256_cmp_pd(y2, zero, _CMP_GT_OQ));
+  const V both_down =
+      _mm256_and_pd(_mm256_cmp_pd(y1, zero, _CMP_LT_OQ), _mm256_cmp_pd(y2, zero, _CMP_LT_OQ));
   const V two_pi = set1(2.0 * std::numbers::pi);
-  theta = select(_mm256_and_pd(both_up, _mm256_cmp_pd(theta, zero, _CMP_LT_OQ)), theta + two_pi,
+  theta =
+      select(_mm256_and_pd(both_up, _mm256_cmp_pd(theta, zero, _CMP_LT_OQ)), theta + two_pi, theta);
+  theta = select(_mm256_and_pd(both_down, _mm256_cmp_pd(theta, zero, _CMP_GT_OQ)), theta - two_pi,
                  theta);
-  theta = select(_mm256_and_pd(both_down, _mm256_cmp_pd(theta, zero, _CMP_GT_OQ)),
-                 theta - two_pi, theta);
   return set1(2.0) * theta;
 }
 
@@ -143,11 +143,10 @@ void far(const PanelData& p, const Vec3& R, V r2, V* source, V* doublet) {
                 fmadd(set1(J(2, 0)), R.x, fmadd(set1(J(2, 1)), R.y, set1(J(2, 2)) * R.z))};
   const V RJR = dot(R, JR);
   const Vec3 n{set1(p.normal.x()), set1(p.normal.y()), set1(p.normal.z())};
-  const V nR = dot(n, R);
+  const V n_dot_r = dot(n, R);
   const V trace = set1(p.second_moment_trace), area = set1(p.area);
-  *source = set1(-kInv4Pi) *
-            (area * inv_r + set1(0.5) * (set1(3.0) * RJR - r2 * trace) * inv_r5);
-  *doublet = set1(kInv4Pi) * nR *
+  *source = set1(-kInv4Pi) * (area * inv_r + set1(0.5) * (set1(3.0) * RJR - r2 * trace) * inv_r5);
+  *doublet = set1(kInv4Pi) * n_dot_r *
              (area * inv_r3 +
               set1(0.5) * (set1(15.0) * RJR * inv_r5 * inv_r2 - set1(3.0) * trace * inv_r5));
 }
