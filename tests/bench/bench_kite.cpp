@@ -16,7 +16,10 @@
 #include <memory>
 #include <vector>
 
+#include "vortexd/kite/cosimulation.h"
 #include "vortexd/kite/geometry.h"
+#include "vortexd/tether/cvode.h"
+#include "vortexd/tether/kite.h"
 #include "vortexd/panel/solver.h"
 #include "vortexd/panel/state.h"
 
@@ -86,8 +89,45 @@ void BM_KiteStep(benchmark::State& st) {
   st.counters["wake_panels"] = static_cast<double>(s.wakes[0].strength.size());
 }
 
+// One master step of the kite-tether ODE under CVODE as the co-simulation takes it
+// (client/kite/src/kite_tether_simulator.cpp): checkpoint (which re-initialises CVODE, so that a
+// restore is exact), then advance by h1 = 5 ms with a constant aerodynamic load, crosswind
+// flight at 20 m/s. Counters per master step: CVODE steps, rhs evaluations (with those of the
+// difference-quotient Jacobian), Jacobian evaluations.
+void BM_TetherMasterStep(benchmark::State& st) {
+  const vk::CosimOptions o;
+  vortexd::tether::TetherParams tp = o.tether;
+  vortexd::tether::KiteParams kp = o.kite;
+  vortexd::tether::KiteSystem system(tp, kp);
+  const Eigen::Vector3d force(300.0, 0.0, 4000.0);
+  system.set_aerodynamic_load(force, 0.0);
+  vortexd::tether::Integrator ode(system.state_size(), system.make_rhs(), o.cvode);
+  Eigen::VectorXd y = system.straight_state(30.0 * M_PI / 180.0, 0.0, tp.length, 0.0);
+  ode.reset(0.0, y);
+  double t = 0.0;
+  for (int k = 0; k < 200; ++k) {  // settle (untimed)
+    ode.checkpoint();
+    ode.advance(t += kDt);
+  }
+  long steps = 0, cvode_steps = 0, rhs = 0, jacobians = 0;  // stats() restart at checkpoint()
+  for (auto _ : st) {
+    ode.checkpoint();
+    ode.advance(t += kDt);
+    const auto s = ode.stats();
+    cvode_steps += s.steps;
+    rhs += s.rhs_evals + s.jac_rhs_evals;
+    jacobians += s.jac_evals;
+    ++steps;
+  }
+  const auto per_step = [&](long v) { return static_cast<double>(v) / static_cast<double>(steps); };
+  st.counters["cvode_steps"] = per_step(cvode_steps);
+  st.counters["rhs"] = per_step(rhs);
+  st.counters["jacobians"] = per_step(jacobians);
+}
+
 }  // namespace
 
+BENCHMARK(BM_TetherMasterStep)->Unit(benchmark::kMicrosecond)->MinTime(1.0)->UseRealTime();
 BENCHMARK(BM_KiteStep)
     ->ArgNames({"free", "deforming", "threads"})
     ->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})

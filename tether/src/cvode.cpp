@@ -6,6 +6,8 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
+#include <Eigen/LU>
+
 #include <cmath>
 #include <exception>
 #include <sstream>
@@ -21,6 +23,95 @@ std::string compose(const std::string& function, int code, const std::string& de
   if (!detail.empty()) os << ": " << detail;
   return os.str();
 }
+// CVODE's Newton matrix M = I - gamma J (a SUNDIALS dense matrix, column-major) factorised with
+// Eigen's partial-pivoting LU: the same method as SUNLinSol_Dense, but vectorised; for the
+// kite's 62 states it takes a fraction of the time, and CVODE refactorises at most steps after
+// the re-initialisation of every co-simulation step (see checkpoint()).
+struct EigenDenseLU {
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  sunindextype last_flag = 0;
+
+  static EigenDenseLU* of(SUNLinearSolver s) { return static_cast<EigenDenseLU*>(s->content); }
+  static Eigen::Map<Eigen::MatrixXd> map(SUNMatrix a) {
+    return {SUNDenseMatrix_Data(a), static_cast<Eigen::Index>(SUNDenseMatrix_Rows(a)),
+            static_cast<Eigen::Index>(SUNDenseMatrix_Columns(a))};
+  }
+  static SUNLinearSolver_Type type(SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; }
+  static SUNLinearSolver_ID id(SUNLinearSolver) { return SUNLINEARSOLVER_CUSTOM; }
+  static int setup(SUNLinearSolver s, SUNMatrix a) noexcept {
+    EigenDenseLU& self = *of(s);
+    try {
+      self.lu.compute(map(a));
+    } catch (...) {
+      return self.last_flag = SUNLS_PACKAGE_FAIL_UNREC;
+    }
+    // A zero pivot: singular; CVODE treats this as recoverable (it retries with a smaller step).
+    const auto d = self.lu.matrixLU().diagonal();
+    for (Eigen::Index i = 0; i < d.size(); ++i)
+      if (d[i] == 0.0 || !std::isfinite(d[i])) return self.last_flag = SUNLS_LUFACT_FAIL;
+    return self.last_flag = SUNLS_SUCCESS;
+  }
+  static int solve(SUNLinearSolver s, SUNMatrix, N_Vector x, N_Vector b, sunrealtype) noexcept {
+    EigenDenseLU& self = *of(s);
+    const auto n = static_cast<Eigen::Index>(N_VGetLength(b));
+    Eigen::Map<Eigen::VectorXd> out(N_VGetArrayPointer(x), n);
+    out = self.lu.solve(Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(b), n));
+    return self.last_flag = SUNLS_SUCCESS;
+  }
+  static sunindextype last(SUNLinearSolver s) { return of(s)->last_flag; }
+  static int destroy(SUNLinearSolver s) {
+    if (!s) return SUNLS_SUCCESS;
+    delete of(s);
+    s->content = nullptr;
+    SUNLinSolFreeEmpty(s);
+    return SUNLS_SUCCESS;
+  }
+  /// A new solver (nullptr if SUNDIALS cannot allocate one).
+  static SUNLinearSolver make(SUNContext ctx) {
+    SUNLinearSolver s = SUNLinSolNewEmpty(ctx);
+    if (!s) return nullptr;
+    s->content = new EigenDenseLU();
+    s->ops->gettype = &type;
+    s->ops->getid = &id;
+    s->ops->setup = &setup;
+    s->ops->solve = &solve;
+    s->ops->lastflag = &last;
+    s->ops->free = &destroy;
+    return s;
+  }
+};
+
+// Vectorised copy and I + c A for SUNDIALS dense matrices (CVODE forms M = I - gamma J by a copy
+// of the saved Jacobian and scaleaddi at every refactorisation; the stock element-by-element
+// versions took a third of the tether's time). Installed on a dense matrix with install(), and
+// by its clone op on the clones CVODE makes of it (the saved Jacobian).
+struct FastDenseOps {
+  static Eigen::Map<Eigen::MatrixXd> map(SUNMatrix a) { return EigenDenseLU::map(a); }
+  static int copy(SUNMatrix a, SUNMatrix b) {
+    if (SUNDenseMatrix_Rows(a) != SUNDenseMatrix_Rows(b) ||
+        SUNDenseMatrix_Columns(a) != SUNDenseMatrix_Columns(b))
+      return SUNMAT_ILL_INPUT;
+    map(b) = map(a);
+    return SUNMAT_SUCCESS;
+  }
+  static int scale_add_identity(sunrealtype c, SUNMatrix a) {
+    auto m = map(a);
+    m *= c;
+    m.diagonal().array() += 1.0;
+    return SUNMAT_SUCCESS;
+  }
+  static SUNMatrix clone(SUNMatrix a) {
+    SUNMatrix b = SUNDenseMatrix(SUNDenseMatrix_Rows(a), SUNDenseMatrix_Columns(a), a->sunctx);
+    if (b) install(b);
+    return b;
+  }
+  static void install(SUNMatrix a) {
+    a->ops->copy = &copy;
+    a->ops->scaleaddi = &scale_add_identity;
+    a->ops->clone = &clone;
+  }
+};
+
 }  // namespace
 
 CvodeError::CvodeError(const std::string& function, int code, const std::string& detail)
@@ -116,7 +207,8 @@ Integrator::Integrator(int n, Rhs rhs, Options options)
   m.y = m.check_ptr(N_VNew_Serial(n, m.ctx), "N_VNew_Serial");
   N_VConst(0.0, m.y);
   m.A = m.check_ptr(SUNDenseMatrix(n, n, m.ctx), "SUNDenseMatrix");
-  m.LS = m.check_ptr(SUNLinSol_Dense(m.y, m.A, m.ctx), "SUNLinSol_Dense");
+  FastDenseOps::install(m.A);
+  m.LS = m.check_ptr(EigenDenseLU::make(m.ctx), "SUNLinSolNewEmpty");
   m.mem = m.check_ptr(CVodeCreate(CV_BDF, m.ctx), "CVodeCreate");
   m.check(CVodeSetErrHandlerFn(m.mem, &Impl::err_c, &m), "CVodeSetErrHandlerFn");
 }
