@@ -9,17 +9,12 @@
 
 namespace vortexd::panel::detail {
 
-// Surface-gradient weights of one body, from its body-frame panels: grad(mu)_i =
-// sum_k weight_k (mu_{neighbour_k} - mu_i), in (l, m) components. Neighbours are the panels that
-// share a node with panel i, reached around that node without crossing a trailing edge (the
-// doublet jumps there). A linear least-squares fit over that vertex stencil is second-order
-// accurate on regular meshes (the stencil is symmetric) and stays well conditioned on the
-// strongly stretched panels of a wing; a quadratic fit was tried and is not.
-std::vector<Gradient> gradient_weights(const Model& model, int b,
-                                       const std::vector<PanelData>& panels,
-                                       const std::vector<Vector3>& l, const std::vector<Vector3>& m) {
+// The gradient stencils of one body (body-local panel indices): the panels that share a node
+// with panel i, reached around that node without crossing a trailing edge (the doublet jumps
+// there). A property of the topology alone, so it is computed once per workspace.
+std::vector<std::vector<int>> gradient_stencils(const Model& model, int b) {
   const Body& body = model.bodies()[b];
-  std::vector<Gradient> out;
+  std::vector<std::vector<int>> out;
   for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
     const Surface& surface = body.surfaces[s];
     const int base = model.offset(b, static_cast<int>(s)) - model.body_begin(b);
@@ -50,36 +45,58 @@ std::vector<Gradient> gradient_weights(const Model& model, int b,
       auto& st = stencil[i];
       std::sort(st.begin(), st.end());
       st.erase(std::unique(st.begin(), st.end()), st.end());
-      Gradient g;
-      const int gi = base + i;
-      const int k = static_cast<int>(st.size());
-      const double h = std::max(panels[gi].diameter, 1e-300);
-      
-      Eigen::MatrixXd M(k, 2);
-      for (int r = 0; r < k; ++r) {
-        // Unfold the neighbour into the tangent plane, keeping its distance: on a curved
-        // surface (a leading edge) plain projection would shorten it and inflate the gradient.
-        const Vector3 dx = (panels[base + st[r]].centroid - panels[gi].centroid) / h;
-        double x = dx.dot(l[gi]), y = dx.dot(m[gi]);
-        const double planar = std::hypot(x, y);
-        if (planar > 0) {
-          x *= dx.norm() / planar;
-          y *= dx.norm() / planar;
-        }
-        M(r, 0) = x;
-        M(r, 1) = y;
+      for (int& j : st) j += base;
+      out.push_back(std::move(st));
+    }
+  }
+  return out;
+}
+
+// Surface-gradient weights of one body, from its body-frame panels: grad(mu)_i =
+// sum_k weight_k (mu_{neighbour_k} - mu_i), in (l, m) components, over the stencils above. A
+// linear least-squares fit over that vertex stencil is second-order accurate on regular meshes
+// (the stencil is symmetric) and stays well conditioned on the strongly stretched panels of a
+// wing; a quadratic fit was tried and is not. The fit is solved by its 2 x 2 normal equations
+// (the columns are scaled by the panel's diameter); a stencil of collinear neighbours (rank
+// below 2) gets no weights.
+std::vector<Gradient> gradient_weights(const std::vector<std::vector<int>>& stencils,
+                                       const std::vector<PanelData>& panels,
+                                       const std::vector<Vector3>& l, const std::vector<Vector3>& m,
+                                       int threads) {
+  const int n = static_cast<int>(stencils.size());
+  std::vector<Gradient> out(n);
+#pragma omp parallel for schedule(static) if (threads > 1) num_threads(threads)
+  for (int i = 0; i < n; ++i) {
+    const auto& st = stencils[i];
+    const int k = static_cast<int>(st.size());
+    const double h = std::max(panels[i].diameter, 1e-300);
+    Eigen::Matrix<double, Eigen::Dynamic, 2> M(k, 2);
+    for (int r = 0; r < k; ++r) {
+      // Unfold the neighbour into the tangent plane, keeping its distance: on a curved
+      // surface (a leading edge) plain projection would shorten it and inflate the gradient.
+      const Vector3 dx = (panels[st[r]].centroid - panels[i].centroid) / h;
+      double x = dx.dot(l[i]), y = dx.dot(m[i]);
+      const double planar = std::hypot(x, y);
+      if (planar > 0) {
+        x *= dx.norm() / planar;
+        y *= dx.norm() / planar;
       }
-      if (k >= 2) {
-        Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(M);
-        if (cod.rank() == 2) {
-          const Eigen::MatrixXd pinv = cod.pseudoInverse();
-          for (int r = 0; r < k; ++r) {
-            g.neighbour.push_back(base + st[r]);
-            g.weight.emplace_back(pinv(0, r) / h, pinv(1, r) / h);
-          }
-        }
-      }
-      out.push_back(std::move(g));
+      M(r, 0) = x;
+      M(r, 1) = y;
+    }
+    if (k < 2) continue;
+    const Eigen::Matrix2d G = M.transpose() * M;
+    const double det = G(0, 0) * G(1, 1) - G(0, 1) * G(1, 0);
+    const double scale = G.trace();
+    if (!(det > 1e-24 * scale * scale)) continue;  // sigma_min / sigma_max below ~1e-12
+    Eigen::Matrix2d inv;
+    inv << G(1, 1), -G(0, 1), -G(1, 0), G(0, 0);
+    inv /= det;
+    const Eigen::Matrix<double, 2, Eigen::Dynamic> pinv = inv * M.transpose();
+    Gradient& g = out[i];
+    for (int r = 0; r < k; ++r) {
+      g.neighbour.push_back(st[r]);
+      g.weight.emplace_back(pinv(0, r) / h, pinv(1, r) / h);
     }
   }
   return out;
@@ -162,7 +179,8 @@ void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector
         c.D(i, i) = -1.0 - c.D.block(i, begin, 1, end - begin).sum();
       begin = end;
     }
-    c.gradient = gradient_weights(ctx.model, static_cast<int>(b), panels, l, m);
+    if (c.stencils.empty()) c.stencils = gradient_stencils(ctx.model, static_cast<int>(b));
+    c.gradient = gradient_weights(c.stencils, panels, l, m, ctx.threads);
     c.lu.reset();
     c.rest = true;
     for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s)

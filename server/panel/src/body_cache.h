@@ -5,7 +5,8 @@
 //   rebuilt when its shape changes. Diagonal of D: the closed-surface identity (see
 //   build_body_cache); cross-body blocks and everything involving the wake are per solve.
 // - Vdl, Vdm, Vsl, Vsm: the tangential velocity influence of the body on itself (Marcov only).
-// - gradient: least-squares surface-gradient weights; l, m: tangent frames of the panels.
+// - gradient: least-squares surface-gradient weights over stencils (topology, kept across
+//   rebuilds); l, m: tangent frames of the panels.
 // - lu, rest_lu: block-LU preconditioner factors (preconditioner.h), built on first use.
 // Every entry is a pure function of the model, the options and the body's nodes, so results
 // never depend on the cache's history. Lives in a Workspace (workspace_impl.h).
@@ -32,6 +33,8 @@ struct BodyCache {
   Eigen::MatrixXd D, S;                ///< self blocks, row = collocation
   Eigen::MatrixXd Vdl, Vdm, Vsl, Vsm;  ///< tangential velocity influence (Marcov)
   std::vector<Gradient> gradient;
+  /// gradient_stencils of the body: topology only, built once and kept across rebuilds.
+  std::vector<std::vector<int>> stencils;
   std::vector<Vector3> l, m;           ///< body-frame tangent frames of the panels
   /// LU of D (the body's doublet block without wake): the block-Jacobi preconditioner. Built on
   /// first use; a pure function of D, so results do not depend on when it was built.
@@ -45,13 +48,16 @@ struct BodyCache {
   std::shared_ptr<BlockLU> rest_lu;
 };
 
-/// Surface-gradient weights of body b from its body-frame panels (body-local numbering) and
-/// tangent frames: grad(mu)_i = sum_k weight_k (mu_{neighbour_k} - mu_i) in (l, m) components.
-std::vector<Gradient> gradient_weights(const Model& model, int b,
+/// The gradient stencil of each panel of body b (body-local numbering): its neighbours around
+/// its nodes, not across a trailing edge. Topology only.
+std::vector<std::vector<int>> gradient_stencils(const Model& model, int b);
+/// Surface-gradient weights from the stencils, the body-frame panels and tangent frames (body-
+/// local numbering): grad(mu)_i = sum_k weight_k (mu_{neighbour_k} - mu_i) in (l, m)
+/// components; fitted on `threads` threads (the result does not depend on them).
+std::vector<Gradient> gradient_weights(const std::vector<std::vector<int>>& stencils,
                                        const std::vector<PanelData>& panels,
                                        const std::vector<Vector3>& l,
-                                       const std::vector<Vector3>& m);
-
+                                       const std::vector<Vector3>& m, int threads);
 /// Builds the cache of body b for the given body-frame nodes (one vector per surface) into c,
 /// keeping c.rest_lu.
 void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector<Vector3>> nodes,

@@ -76,16 +76,20 @@ std::vector<Vector3> trailing_edge_positions(const Context& ctx, const State& st
 World build_world(const Context& ctx, const State& state) {
   World w;
   const auto& bodies = ctx.model.bodies();
-  w.panels.reserve(ctx.model.panel_count());
+  w.panels.resize(ctx.model.panel_count());
+  w.body_of.resize(ctx.model.panel_count());
   for (std::size_t b = 0; b < bodies.size(); ++b) {
     const Eigen::Isometry3d t = body_transform(state.bodies[b]);
     w.transform.push_back(t);
     for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s) {
       const Surface& surface = bodies[b].surfaces[s];
       const auto& nodes = surface_nodes(bodies[b], state.bodies[b], static_cast<int>(s));
-      for (std::size_t i = 0; i < surface.panel_count(); ++i) {
-        w.panels.push_back(panel_of(surface, nodes, static_cast<int>(i), t));
-        w.body_of.push_back(static_cast<int>(b));
+      const int base = ctx.model.offset(static_cast<int>(b), static_cast<int>(s));
+      const int np = static_cast<int>(surface.panel_count());
+#pragma omp parallel for schedule(static) if (ctx.threads > 1 && np > 64) num_threads(ctx.threads)
+      for (int i = 0; i < np; ++i) {
+        w.panels[base + i] = panel_of(surface, nodes, i, t);
+        w.body_of[base + i] = static_cast<int>(b);
       }
     }
   }
@@ -107,14 +111,19 @@ World build_world(const Context& ctx, const State& state) {
 
 WakePanels collect_wake(const Context& ctx, const State& state) {
   WakePanels out;
+  struct Row {
+    std::size_t wake;
+    int row;
+  };
+  std::vector<Row> rows;  // every (wake, row), in output order
   for (std::size_t w = 0; w < state.wakes.size(); ++w) {
     const WakeState& wake = state.wakes[w];
     const WakeTopology& topo = ctx.model.wakes()[w];
     const int nseg = static_cast<int>(topo.segment_slots.size());
     const double core = core_radius(ctx.options, topo);
-    for (int r = 0; r < wake.rows(); ++r)
+    for (int r = 0; r < wake.rows(); ++r) {
+      rows.push_back({w, r});
       for (int s = 0; s < nseg; ++s) {
-        out.panels.push_back(make_panel(wake_panel_corners(wake, topo, r, s), 4));
         out.strength.push_back(wake.strength[static_cast<std::size_t>(r) * nseg + s]);
         out.core.push_back(core);
         if (r == 0) {
@@ -124,6 +133,21 @@ WakePanels collect_wake(const Context& ctx, const State& state) {
           out.kutta.push_back(-1);
         }
       }
+    }
+  }
+  // The panels themselves (the costly part) row by row in parallel, each at its place.
+  std::vector<std::size_t> first(rows.size() + 1, 0);
+  for (std::size_t k = 0; k < rows.size(); ++k)
+    first[k + 1] = first[k] + ctx.model.wakes()[rows[k].wake].segment_slots.size();
+  out.panels.resize(first.back());
+  const int nrows = static_cast<int>(rows.size());
+#pragma omp parallel for schedule(static) if (ctx.threads > 1 && nrows > 4) num_threads(ctx.threads)
+  for (int k = 0; k < nrows; ++k) {
+    const WakeState& wake = state.wakes[rows[k].wake];
+    const WakeTopology& topo = ctx.model.wakes()[rows[k].wake];
+    for (std::size_t s = 0; s < topo.segment_slots.size(); ++s)
+      out.panels[first[k] + s] =
+          make_panel(wake_panel_corners(wake, topo, rows[k].row, static_cast<int>(s)), 4);
   }
   return out;
 }
