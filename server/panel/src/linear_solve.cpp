@@ -3,6 +3,9 @@
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/LU>
 
+#include <algorithm>
+#include <cmath>
+
 #include "preconditioner.h"
 #include "vortexd/panel/format.h"
 
@@ -10,11 +13,110 @@ namespace vortexd::panel::detail {
 
 namespace {
 
-template <class Solver>
-void run_bicgstab(const Context& ctx, Solver& solver, const Eigen::MatrixXd& A,
-                  const Eigen::VectorXd& rhs, const Eigen::VectorXd& remesh_rhs,
-                  const Eigen::VectorXd* guess, LinearSolution* out, SolveSummary& summary) {
+// y = A x over fixed blocks of kRowBlock rows, the blocks shared among the threads: each row is
+// computed by one thread with the same kernel whatever the thread count, so the product does not
+// depend on it.
+constexpr Eigen::Index kRowBlock = 64;
+
+void multiply(const Eigen::MatrixXd& A, const Eigen::VectorXd& x, Eigen::VectorXd& y,
+              int threads) {
   const Eigen::Index n = A.rows();
+  const int blocks = static_cast<int>((n + kRowBlock - 1) / kRowBlock);
+  y.resize(n);
+#pragma omp parallel for schedule(static) if (threads > 1 && blocks > 1) num_threads(threads)
+  for (int b = 0; b < blocks; ++b) {
+    const Eigen::Index r0 = b * kRowBlock, rows = std::min(kRowBlock, n - r0);
+    y.segment(r0, rows).noalias() = A.middleRows(r0, rows) * x;
+  }
+}
+
+struct Iteration {
+  int iterations = 0;
+  double error = 0.0;  ///< |r| / |b| at the end
+  bool converged = false;
+};
+
+// Right-preconditioned BiCGSTAB (van der Vorst 1992), the iteration of Eigen's BiCGSTAB
+// (restart when rho vanishes) with the matrix products on ctx.threads threads (multiply). x holds
+// the initial guess on entry and the solution on return.
+Iteration bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
+                   const BlockLUPreconditioner& M, Eigen::VectorXd& x) {
+  const Eigen::Index n = b.size();
+  const int threads = ctx.threads;
+  Iteration out;
+  const double b2 = b.squaredNorm();
+  if (b2 == 0.0) {
+    x.setZero(n);
+    out.converged = true;
+    return out;
+  }
+  const double tol2 = ctx.options.solver.tolerance * ctx.options.solver.tolerance * b2;
+  const double eps2 = Eigen::NumTraits<double>::epsilon() * Eigen::NumTraits<double>::epsilon();
+  Eigen::VectorXd r(n), v = Eigen::VectorXd::Zero(n), p = Eigen::VectorXd::Zero(n), y, z, s, t;
+  multiply(A, x, r, threads);
+  r = b - r;
+  Eigen::VectorXd r0 = r;
+  double r0_sqnorm = r0.squaredNorm(), rho = 1, alpha = 1, w = 1;
+  int i = 0, restarts = 0;
+  const int max_iterations = ctx.options.solver.max_iterations;
+  while (r.squaredNorm() > tol2 && i < max_iterations) {
+    const double rho_old = rho;
+    rho = r0.dot(r);
+    if (std::abs(rho) < eps2 * r0_sqnorm) {  // r is orthogonal to r0: restart from x
+      multiply(A, x, r, threads);
+      r = b - r;
+      r0 = r;
+      rho = r0_sqnorm = r.squaredNorm();
+      if (restarts++ == 0) i = 0;
+    }
+    const double beta = (rho / rho_old) * (alpha / w);
+    p = r + beta * (p - w * v);
+    y = M.solve(p);
+    multiply(A, y, v, threads);
+    alpha = rho / r0.dot(v);
+    s = r - alpha * v;
+    z = M.solve(s);
+    multiply(A, z, t, threads);
+    const double t2 = t.squaredNorm();
+    w = t2 > 0 ? t.dot(s) / t2 : 0.0;
+    x += alpha * y + w * z;
+    r = s - w * t;
+    ++i;
+  }
+  out.iterations = i;
+  out.error = std::sqrt(r.squaredNorm() / b2);
+  out.converged = out.error <= ctx.options.solver.tolerance && x.allFinite();
+  return out;
+}
+
+void run_block_lu_bicgstab(const Context& ctx, const Eigen::MatrixXd& A,
+                           const Eigen::VectorXd& rhs, const Eigen::VectorXd& remesh_rhs,
+                           const Eigen::VectorXd* guess, LinearSolution* out,
+                           SolveSummary& summary) {
+  const Eigen::Index n = A.rows();
+  BlockLUPreconditioner M;
+  M.set_blocks(block_lu_blocks(ctx));
+  Eigen::VectorXd& mu = out->mu;
+  mu = guess ? *guess : Eigen::VectorXd::Zero(n);
+  const Iteration it = bicgstab(ctx, A, rhs, M, mu);
+  summary.iterations = it.iterations;
+  summary.converged = it.converged;
+  if (!summary.converged)
+    summary.message = "BiCGSTAB did not converge in " + format_number(it.iterations) +
+                      " iterations (estimated error " + format_number(it.error) + ")";
+  if (remesh_rhs.size() && remesh_rhs.norm() > 0) {
+    out->correction = Eigen::VectorXd::Zero(n);
+    if (!bicgstab(ctx, A, remesh_rhs, M, out->correction).converged) out->correction.setZero(n);
+  }
+}
+
+// Eigen's BiCGSTAB with its diagonal preconditioner (options.solver.preconditioner = kDiagonal).
+void run_diagonal_bicgstab(const Context& ctx, const Eigen::MatrixXd& A,
+                           const Eigen::VectorXd& rhs, const Eigen::VectorXd& remesh_rhs,
+                           const Eigen::VectorXd* guess, LinearSolution* out,
+                           SolveSummary& summary) {
+  const Eigen::Index n = A.rows();
+  Eigen::BiCGSTAB<Eigen::MatrixXd> solver;
   Eigen::VectorXd& mu = out->mu;
   solver.setTolerance(ctx.options.solver.tolerance);
   solver.setMaxIterations(ctx.options.solver.max_iterations);
@@ -52,12 +154,9 @@ SolveSummary solve_linear(const Context& ctx, const Eigen::MatrixXd& A, const Ei
     summary.iterations = 0;
     summary.converged = mu.allFinite();
   } else if (ctx.options.solver.preconditioner == Preconditioner::kBlockLU) {
-    Eigen::BiCGSTAB<Eigen::MatrixXd, BlockLUPreconditioner> solver;
-    solver.preconditioner().set_blocks(block_lu_blocks(ctx));
-    run_bicgstab(ctx, solver, A, rhs, remesh_rhs, guess, out, summary);
+    run_block_lu_bicgstab(ctx, A, rhs, remesh_rhs, guess, out, summary);
   } else {
-    Eigen::BiCGSTAB<Eigen::MatrixXd> solver;
-    run_bicgstab(ctx, solver, A, rhs, remesh_rhs, guess, out, summary);
+    run_diagonal_bicgstab(ctx, A, rhs, remesh_rhs, guess, out, summary);
   }
   summary.residual = bnorm > 0 ? (A * mu - rhs).norm() / bnorm : (A * mu).norm();
   summary.solve_seconds = seconds_since(t0);

@@ -2,7 +2,9 @@
 //
 // options.solver.linear_solver:
 // - kDenseLU: Eigen's PartialPivLU of A, O(n^3); iterations = 0.
-// - kBiCGSTAB: Eigen's BiCGSTAB to the relative tolerance options.solver.tolerance within
+// - kBiCGSTAB: BiCGSTAB (the iteration of Eigen's, with kBlockLU our own whose matrix
+//   products run on ctx.threads threads over fixed row blocks, so results do not depend on the
+//   thread count) to the relative tolerance options.solver.tolerance within
 //   max_iterations, warm-started from `guess` when given, preconditioned with the block LU of
 //   each body (preconditioner.h, options.solver.preconditioner = kBlockLU) or Eigen's diagonal
 //   (Jacobi) preconditioner (kDiagonal).
