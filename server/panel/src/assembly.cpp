@@ -17,7 +17,9 @@ Eigen::VectorXd self_blocks(const Context& ctx, const Eigen::VectorXd& sigma, Ei
   Eigen::VectorXd source_rhs(n);  // -S sigma
   for (int b = 0; b < nb; ++b) {
     const int b0 = ctx.model.body_begin(b), nbp = ctx.model.body_end(b) - b0;
-    A.block(b0, b0, nbp, nbp) = ctx.cache[b].D;
+    const Eigen::MatrixXd& D = ctx.cache[b].D;
+#pragma omp parallel for schedule(static) if (ctx.threads > 1 && nbp > 64) num_threads(ctx.threads)
+    for (int j = 0; j < nbp; ++j) A.col(b0 + j).segment(b0, nbp) = D.col(j);
     source_rhs.segment(b0, nbp).noalias() = -ctx.cache[b].S * sigma.segment(b0, nbp);
   }
   return source_rhs;

@@ -178,6 +178,11 @@ void panel_potentials(const PanelData& p, const PointSet& pts, int begin, int en
       d = select(is_far, fd, d);
     }
     const int lanes = std::min(4, end - i);
+    if (lanes == 4) {
+      if (source) _mm256_storeu_pd(source + (i - begin), s);
+      if (doublet) _mm256_storeu_pd(doublet + (i - begin), d);
+      continue;
+    }
     alignas(32) double bs[4], bd[4];
     _mm256_store_pd(bs, s);
     _mm256_store_pd(bd, d);
