@@ -501,10 +501,14 @@ session::SessionSetup to_setup(const v1::CreateSessionRequest& request, const se
   return setup;
 }
 
-session::StateUpdate to_update(const v1::SetStateRequest& request) {
+namespace {
+
+/// The bodies and wind of a SetStateRequest or a StepRequest (the same fields in both).
+session::StateUpdate state_update(const google::protobuf::RepeatedPtrField<v1::BodyState>& bodies,
+                                  const v1::Vec3* wind) {
   session::StateUpdate u;
-  for (int i = 0; i < request.bodies_size(); ++i) {
-    const auto& b = request.bodies(i);
+  for (int i = 0; i < bodies.size(); ++i) {
+    const auto& b = bodies[i];
     const std::string p = item("bodies", i);
     session::BodyUpdate bu;
     if (b.body().empty()) invalid(p + ".body is empty: name the body to update");
@@ -543,8 +547,18 @@ session::StateUpdate to_update(const v1::SetStateRequest& request) {
       invalid(p + ": mode_rates and node_velocities are exclusive: give one of them");
     u.bodies.push_back(std::move(bu));
   }
-  if (request.has_wind()) u.wind = vec(request.wind(), "wind");
+  if (wind) u.wind = vec(*wind, "wind");
   return u;
+}
+
+}  // namespace
+
+session::StateUpdate to_update(const v1::SetStateRequest& request) {
+  return state_update(request.bodies(), request.has_wind() ? &request.wind() : nullptr);
+}
+
+session::StateUpdate to_update(const v1::StepRequest& request) {
+  return state_update(request.bodies(), request.has_wind() ? &request.wind() : nullptr);
 }
 
 std::map<std::string, Vector3> to_moment_points(const google::protobuf::Map<std::string, v1::Vec3>& points,

@@ -49,6 +49,9 @@ session::SessionSetup to_setup(const v1::CreateSessionRequest& request, const se
 /// SetStateRequest -> StateUpdate: optional fields are set only when the message field is
 /// present (has_position(), ..., has_wind()).
 session::StateUpdate to_update(const v1::SetStateRequest& request);
+/// StepRequest's bodies and wind -> StateUpdate, by the same code and with the same field
+/// paths ("bodies[0].velocity.x", "wind.y") as SetStateRequest's.
+session::StateUpdate to_update(const v1::StepRequest& request);
 
 /// A map of moment points (W) by body name; `field` is the path used in error messages.
 std::map<std::string, panel::Vector3> to_moment_points(

@@ -295,6 +295,7 @@ grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::StepRequest&
   return handle("Step", c, request.session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
     const auto s = find(c, request.session_id());
     const auto points = to_moment_points(request.moment_points(), "moment_points");
+    const session::StateUpdate update = to_update(request);
     const grpc::ServerContext* context = c.context;
     const StepHook& hook = options_.step_hook;
     if (hook) hook(StepPoint::kStarted, context);
@@ -306,7 +307,7 @@ grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::StepRequest&
         return context->IsCancelled();
       };
     }
-    const session::StepResult result = s->step(request.dt(), request.step_index(), points, cancel);
+    const session::StepResult result = s->step(update, request.dt(), request.step_index(), points, cancel);
     if (hook) hook(StepPoint::kCommitted, context);
     if (options_.metrics) {
       if (result.replayed)
@@ -354,8 +355,15 @@ grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::RestoreState
                                          v1::RestoreStateResponse* response) {
   return handle("RestoreState", c, request.session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
     const auto s = find(c, request.session_id());
-    if (request.checkpoint_id().empty()) throw SessionError(Code::kInvalidArgument, "checkpoint_id is empty");
-    s->restore(request.checkpoint_id(), request.discard());
+    if (request.target_case() == v1::RestoreStateRequest::kBeforeStep) {
+      if (request.discard())
+        throw SessionError(Code::kInvalidArgument, "discard: applies to checkpoint_id only, not before_step");
+      s->restore_before_step(request.before_step());
+    } else {
+      if (request.checkpoint_id().empty())
+        throw SessionError(Code::kInvalidArgument, "checkpoint_id is empty (or give before_step)");
+      s->restore(request.checkpoint_id(), request.discard());
+    }
     to_proto(s->info(), response->mutable_session());
     response->mutable_session()->set_session_id(request.session_id());
   });

@@ -337,6 +337,7 @@ void Session::recover(Snapshot now, std::deque<std::pair<std::string, Snapshot>>
   while (checkpoints.size() > static_cast<std::size_t>(std::max(limits_.max_saved_states, 0)))
     checkpoints.pop_front();
   now_ = std::move(now);
+  previous_.reset();
   checkpoints_ = std::move(checkpoints);
   checkpoint_counter_ = checkpoint_counter;
   publish();
@@ -349,6 +350,13 @@ void Session::recover(Snapshot now, std::deque<std::pair<std::string, Snapshot>>
 // deformation velocity. The stored last step is kept, so that a client retrying a
 // whole "SetState + Step" exchange still gets its replay.
 void Session::set_state(const StateUpdate& update) {
+  Snapshot next = updated(update);
+  persist(&next, &next, nullptr, {}, checkpoint_counter_, saved_states());
+  now_ = std::move(next);
+  publish();
+}
+
+Session::Snapshot Session::updated(const StateUpdate& update) const {
   const panel::Model& m = model();
   Snapshot next = now_;
 
@@ -419,12 +427,20 @@ void Session::set_state(const StateUpdate& update) {
   } catch (const std::invalid_argument& e) {
     invalid(e.what());
   }
-  persist(&next, &next, nullptr, {}, checkpoint_counter_, saved_states());
-  now_ = std::move(next);
-  publish();
+  return next;
 }
 
 StepResult Session::step(double dt, std::uint64_t expected_index,
+                         const std::map<std::string, Vector3>& moment_points,
+                         const CancelCheck& cancel) {
+  return step(StateUpdate{}, dt, expected_index, moment_points, cancel);
+}
+
+// The update goes to a copy of now_ (set_state()'s own code, updated()); without one only what
+// the step changes is copied. The previous state is now_ itself, moved once the step commits.
+// Only the "now" record is written per step: storing the previous state too would write a
+// second snapshot per step (a row's blobs are rewritten whole), so it stays in memory.
+StepResult Session::step(const StateUpdate& update, double dt, std::uint64_t expected_index,
                          const std::map<std::string, Vector3>& moment_points,
                          const CancelCheck& cancel) {
   if (!(dt > 0) || !std::isfinite(dt)) invalid("dt = " + num(dt) + ": must be > 0 and finite");
@@ -447,9 +463,12 @@ StepResult Session::step(double dt, std::uint64_t expected_index,
     fail(Code::kAborted, message);
   }
 
+  const bool updates = !update.bodies.empty() || update.wind.has_value();
+  Snapshot next = updates ? updated(update) : Snapshot{now_.state, now_.amplitudes, now_.rates, {}, 0.0};
+
   double max_step = 0.0;
   try {
-    max_step = solver_->max_step(now_.state);
+    max_step = solver_->max_step(next.state);
   } catch (const std::invalid_argument& e) {
     fail(Code::kInternal, std::string("the session's state: ") + e.what());
   }
@@ -459,10 +478,9 @@ StepResult Session::step(double dt, std::uint64_t expected_index,
             num(panel::kMaxStepTravelRows) + " wake rows in one step): take smaller steps");
 
   if (cancel && cancel()) fail(Code::kCancelled, "step cancelled before it started");
-  panel::State next = now_.state;
   panel::SolveSummary summary;
   try {
-    summary = solver_->step(*workspace_, next, dt, cancel);
+    summary = solver_->step(*workspace_, next.state, dt, cancel);
   } catch (const panel::Cancelled& e) {
     fail(Code::kCancelled, e.what());
   } catch (const std::invalid_argument& e) {
@@ -473,17 +491,40 @@ StepResult Session::step(double dt, std::uint64_t expected_index,
 
   StepResult result;
   static_cast<LoadsResult&>(result) =
-      make_loads(model(), next, solver_->options().density, moment_points);
+      make_loads(model(), next.state, solver_->options().density, moment_points);
   result.summary = std::move(summary);
   result.replayed = false;
   if (cancel && cancel()) fail(Code::kCancelled, "step cancelled before it committed");
 
   // Write ahead, then commit.
-  Snapshot committed{std::move(next), now_.amplitudes, now_.rates, result, dt};
-  persist(&committed, &committed, nullptr, {}, checkpoint_counter_, saved_states());
-  now_ = std::move(committed);
+  next.last_step = result;
+  next.last_dt = dt;
+  persist(&next, &next, nullptr, {}, checkpoint_counter_, saved_states());
+  previous_ = std::move(now_);
+  now_ = std::move(next);
   publish();
   return result;
+}
+
+std::optional<std::uint64_t> Session::previous_step() const {
+  if (!previous_) return std::nullopt;
+  return static_cast<std::uint64_t>(previous_->state.step_index);
+}
+
+void Session::restore_before_step(std::uint64_t index) {
+  const std::optional<std::uint64_t> held = previous_step();
+  if (!held)
+    fail(Code::kFailedPrecondition,
+         "before_step = " + std::to_string(index) +
+             ": no previous state is held (none before the first step, nor after the daemon "
+             "restarted or evicted the session until its next Step)");
+  if (*held != index)
+    fail(Code::kFailedPrecondition, "before_step = " + std::to_string(index) +
+                                        ": only the state before the last step is held, before_step = " +
+                                        std::to_string(*held));
+  persist(&*previous_, &*previous_, nullptr, {}, checkpoint_counter_, saved_states());
+  now_ = *previous_;
+  publish();
 }
 
 LoadsResult Session::loads(const std::map<std::string, Vector3>& moment_points) const {
@@ -616,6 +657,7 @@ void Session::publish() {
   // of the doublet block, n_b^2 doubles each), the state and every checkpoint's state.
   std::size_t bytes = state_bytes(now_.state);
   for (const auto& [cp, s] : checkpoints_) bytes += state_bytes(s.state);
+  if (previous_) bytes += state_bytes(previous_->state);
   const panel::Model& m = model();
   for (std::size_t b = 0; b < m.bodies().size(); ++b) {
     const auto nb = static_cast<std::size_t>(m.body_end(static_cast<int>(b)) - m.body_begin(static_cast<int>(b)));

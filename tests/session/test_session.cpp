@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <set>
 #include <thread>
@@ -16,6 +17,7 @@ namespace {
 
 using vortexd::panel::Vector3;
 using vortexd::session::BodyUpdate;
+using vortexd::session::CancelCheck;
 using vortexd::session::Code;
 using vortexd::session::Info;
 using vortexd::session::Limits;
@@ -939,4 +941,146 @@ TEST(Session, TwoBodies) {
   const Vector3 shift = plain.loads[1].reference_point - p;
   const Vector3 expected = plain.loads[1].moment + shift.cross(plain.loads[1].force);
   EXPECT_LT((custom.loads[1].moment - expected).norm(), 1e-9 * (1.0 + expected.norm()));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The one-call step (step with a StateUpdate) and restore_before_step.
+
+namespace {
+
+/// Step k of a flight whose kinematics, wind and shape change every step.
+StateUpdate changing_flight(std::uint64_t k) {
+  StateUpdate u = flight(25.0 + static_cast<double>(k), 8.0 - static_cast<double>(k));
+  BodyUpdate& b = u.bodies[0];
+  b.position = Vector3(0.05 * static_cast<double>(k), 0.0, 0.01);
+  b.velocity = Vector3(0.5, 0.1, 0.3 + 0.1 * static_cast<double>(k));
+  b.mode_amplitudes["steer"] = 0.05 * static_cast<double>(k);
+  b.mode_rates["steer"] = 0.5;
+  return u;
+}
+
+/// The kinematics, wind, shape and mode values of a session, bit for bit.
+void expect_same_kinematics(const Session& a, const Session& b) {
+  const auto& x = a.snapshot();
+  const auto& y = b.snapshot();
+  EXPECT_EQ(x.state.wind, y.state.wind);
+  ASSERT_EQ(x.state.bodies.size(), y.state.bodies.size());
+  for (std::size_t i = 0; i < x.state.bodies.size(); ++i) {
+    const auto& p = x.state.bodies[i];
+    const auto& q = y.state.bodies[i];
+    EXPECT_EQ(p.pose.position, q.pose.position);
+    EXPECT_EQ(p.pose.attitude.coeffs(), q.pose.attitude.coeffs());
+    EXPECT_EQ(p.velocity, q.velocity);
+    EXPECT_EQ(p.angular_velocity, q.angular_velocity);
+    EXPECT_EQ(p.surface_nodes, q.surface_nodes);
+    EXPECT_EQ(p.surface_node_velocities, q.surface_node_velocities);
+  }
+  EXPECT_EQ(x.amplitudes, y.amplitudes);
+  EXPECT_EQ(x.rates, y.rates);
+  EXPECT_EQ(x.last_dt, y.last_dt);
+  EXPECT_EQ(x.last_step.has_value(), y.last_step.has_value());
+}
+
+}  // namespace
+
+TEST(Session, StepWithAnUpdateEqualsSetStateThenStep) {
+  auto two_calls = make_session(/*with_mode=*/true);
+  auto one_call = make_session(/*with_mode=*/true);
+  for (std::uint64_t k = 0; k < 4; ++k) {
+    SCOPED_TRACE("step " + std::to_string(k));
+    two_calls->set_state(changing_flight(k));
+    const StepResult a = two_calls->step(kDt, k);
+    const StepResult b = one_call->step(changing_flight(k), kDt, k);
+    EXPECT_FALSE(b.replayed);
+    expect_same_loads(a, b);
+    EXPECT_EQ(a.summary.iterations, b.summary.iterations);
+    expect_same(fingerprint(*two_calls), fingerprint(*one_call));
+    expect_same_kinematics(*two_calls, *one_call);
+  }
+  EXPECT_EQ(one_call->previous_step(), std::optional<std::uint64_t>(3));
+}
+
+TEST(Session, AFailingStepWithAnUpdateLeavesTheSessionUnchanged) {
+  auto s = make_session(/*with_mode=*/true);
+  auto reference = make_session(/*with_mode=*/true);
+  s->step(changing_flight(0), kDt, 0);
+  reference->step(changing_flight(0), kDt, 0);
+  const Fingerprint before = fingerprint(*s);
+
+  struct Bad {
+    const char* what;
+    double dt;
+    std::uint64_t index;
+    std::function<void(StateUpdate&)> spoil;
+    Code code;
+  };
+  const std::vector<Bad> bad = {
+      {"dt = 0", 0.0, 1, [](StateUpdate&) {}, Code::kInvalidArgument},
+      {"dt NaN", kNaN, 1, [](StateUpdate&) {}, Code::kInvalidArgument},
+      {"dt over max_step", 1e3, 1, [](StateUpdate&) {}, Code::kInvalidArgument},
+      {"unknown body", kDt, 1, [](StateUpdate& u) { u.bodies[0].body = "nope"; }, Code::kInvalidArgument},
+      {"NaN velocity", kDt, 1, [](StateUpdate& u) { u.bodies[0].velocity = Vector3(0.0, kNaN, 0.0); },
+       Code::kInvalidArgument},
+      {"NaN wind", kDt, 1, [](StateUpdate& u) { u.wind = Vector3(kNaN, 0.0, 0.0); }, Code::kInvalidArgument},
+      {"unknown mode", kDt, 1, [](StateUpdate& u) { u.bodies[0].mode_amplitudes["x"] = 1.0; },
+       Code::kInvalidArgument},
+      {"wrong index", kDt, 5, [](StateUpdate&) {}, Code::kAborted},
+      {"cancelled", kDt, 1, [](StateUpdate&) {}, Code::kCancelled},
+  };
+  for (const Bad& b : bad) {
+    SCOPED_TRACE(b.what);
+    StateUpdate u = changing_flight(1);
+    b.spoil(u);
+    const CancelCheck cancel = [&] { return std::string(b.what) == "cancelled"; };
+    EXPECT_EQ(code_of([&] { s->step(u, b.dt, b.index, {}, cancel); }), b.code);
+    expect_same(fingerprint(*s), before);
+    expect_same_kinematics(*s, *reference);
+    EXPECT_EQ(s->previous_step(), std::optional<std::uint64_t>(0));
+  }
+  EXPECT_NE(message_of([&] {
+              StateUpdate u = changing_flight(1);
+              u.bodies[0].velocity = Vector3(0.0, kNaN, 0.0);
+              s->step(u, kDt, 1);
+            }).find("bodies[0].velocity"),
+            std::string::npos);
+  // And the next step agrees with the reference's.
+  expect_same_loads(s->step(changing_flight(1), kDt, 1), reference->step(changing_flight(1), kDt, 1));
+}
+
+TEST(Session, RestoreBeforeStepIsBitIdenticalAndTheRetryEqualsAFreshStep) {
+  auto s = make_session(/*with_mode=*/true);
+  auto fresh = make_session(/*with_mode=*/true);
+  EXPECT_EQ(s->previous_step(), std::nullopt);
+  EXPECT_EQ(code_of([&] { s->restore_before_step(0); }), Code::kFailedPrecondition);
+  for (std::uint64_t k = 0; k < 3; ++k) {
+    s->step(changing_flight(k), kDt, k);
+    fresh->step(changing_flight(k), kDt, k);
+  }
+  const Fingerprint before = fingerprint(*s);
+  auto at_before = make_session(/*with_mode=*/true);  // the kinematics as they were: a copy
+  for (std::uint64_t k = 0; k < 3; ++k) at_before->step(changing_flight(k), kDt, k);
+
+  const StepResult rejected = s->step(changing_flight(3), 2 * kDt, 3);
+  EXPECT_EQ(rejected.step_index, 4u);
+  s->restore_before_step(3);
+  expect_same(fingerprint(*s), before);
+  expect_same_kinematics(*s, *at_before);
+  s->restore_before_step(3);  // repeatable
+  expect_same(fingerprint(*s), before);
+  EXPECT_TRUE(s->step(kDt, 2).replayed);  // the step before it still replays
+
+  const StepResult retried = s->step(changing_flight(3), kDt, 3);
+  const StepResult once = fresh->step(changing_flight(3), kDt, 3);
+  EXPECT_FALSE(retried.replayed);
+  expect_same_loads(retried, once);
+  expect_same(fingerprint(*s), fingerprint(*fresh));
+  expect_same_kinematics(*s, *fresh);
+
+  for (std::uint64_t wrong : {std::uint64_t{2}, std::uint64_t{4}}) {
+    EXPECT_EQ(code_of([&] { s->restore_before_step(wrong); }), Code::kFailedPrecondition);
+    EXPECT_NE(message_of([&] { s->restore_before_step(wrong); }).find("before_step = 3"), std::string::npos);
+  }
+  // A replayed retry does not replace the previous state.
+  EXPECT_TRUE(s->step(kDt, 3).replayed);
+  EXPECT_EQ(s->previous_step(), std::optional<std::uint64_t>(3));
 }

@@ -14,12 +14,22 @@
 //   and convected). A retry of the last step (expected_index == step_index() - 1 and the same
 //   dt, bit for bit) returns the stored result with replayed = true and changes nothing. Any
 //   other index is kAborted.
+// - One-call step: step(update, dt, ...) applies a StateUpdate exactly as set_state() would,
+//   immediately before the step, atomically with it: the result is bit for bit that of
+//   set_state(update) followed by step(dt, ...); on any error nothing changes, kinematics
+//   included. A replayed retry ignores the update (as it ignores the moment points).
+// - Previous state: every step that steps (not a replay) keeps the session's state as it was
+//   before that call (before its update) as the previous state, moved, not copied, replacing the
+//   one before. restore_before_step(index) puts it back bit for bit (the step index is `index`
+//   again) and keeps it, so a repeated call gives the same state. It lives in memory only
+//   (neither stored nor recovered): after a restart or an eviction none is held until the next
+//   step. Writing it would cost a second snapshot write per step (see Session::step).
 // - Checkpoints: save() stores a copy of the whole session state (panel State, mode amplitudes
 //   and rates, step index, the stored last step) under a new id; at most Limits::max_saved_states are kept,
 //   saving more evicts the oldest. restore(id) puts it back bit for bit; later calls then give
 //   bit-identical results.
 // - Durability (optional, store.h): a session attached to a Store writes every mutation
-//   (set_state, step, save, restore) to the store before it commits it in memory and returns;
+//   (set_state, step, save, restore, restore_before_step) to the store before it commits it in memory and returns;
 //   a failed write throws (kInternal, or kResourceExhausted when the disk is full) and leaves
 //   the session as it was. A retried step answered from the stored result writes nothing.
 #pragma once
@@ -193,6 +203,11 @@ class Session {
   StepResult step(double dt, std::uint64_t expected_index,
                   const std::map<std::string, Vector3>& moment_points = {},
                   const CancelCheck& cancel = {});
+  /// The one-call step (see the header comment): set_state()'s errors for the update, then
+  /// step()'s; the update is validated after the index (an aborted call checks nothing else).
+  StepResult step(const StateUpdate& update, double dt, std::uint64_t expected_index,
+                  const std::map<std::string, Vector3>& moment_points = {},
+                  const CancelCheck& cancel = {});
 
   /// Latest loads; kFailedPrecondition before the first step.
   LoadsResult loads(const std::map<std::string, Vector3>& moment_points = {}) const;
@@ -206,6 +221,12 @@ class Session {
   std::string save();
   void restore(const std::string& checkpoint_id, bool discard);
   int saved_states() const { return static_cast<int>(checkpoints_.size()); }
+  /// Restores the previous state (see the header comment) of the step that started at `index`.
+  /// kFailedPrecondition when none is held or it belongs to another index (the message names
+  /// the index held); with a store, its write errors.
+  void restore_before_step(std::uint64_t index);
+  /// The step index the previous state is at; empty when none is held.
+  std::optional<std::uint64_t> previous_step() const;
 
   /// Attaches the store every later mutation is written to (before it commits), with the
   /// owner recorded next to it; null = none.
@@ -228,6 +249,8 @@ class Session {
   using Snapshot = SessionSnapshot;
   void check_snapshot(const Snapshot& s, const std::string& what) const;
   Info info_of(const Snapshot& s, int saved_states) const;
+  /// now_ with the update applied, validated (set_state()'s errors); now_ is not touched.
+  Snapshot updated(const StateUpdate& update) const;
   /// Writes a mutation to the store (no-op without one) before the caller commits it.
   void persist(const Snapshot* now, const Snapshot* now_after, const std::string* add_id,
                std::vector<std::string> drop, std::uint64_t counter, int saved_after);
@@ -238,6 +261,7 @@ class Session {
   std::unique_ptr<panel::Solver> solver_;
   std::optional<panel::Workspace> workspace_;  ///< the solver's caches, used under mutex()
   Snapshot now_;
+  std::optional<Snapshot> previous_;  ///< now_ before the last step (memory only)
   std::deque<std::pair<std::string, Snapshot>> checkpoints_;
   std::uint64_t checkpoint_counter_ = 0;
   mutable std::mutex mutex_;
