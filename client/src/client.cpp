@@ -178,11 +178,10 @@ void Session::set_wind(const Eigen::Vector3d& wind) {
   time_ = r.session().time_s();
 }
 
-void Session::set_body(const std::string& body, const BodyKinematics& k) {
-  auto& c = conn();
-  v1::SetStateRequest req;
-  req.set_session_id(id_);
-  v1::BodyState* b = req.add_bodies();
+namespace {
+
+/// One body's kinematics into a BodyState (of SetState or Step).
+void to_proto(const std::string& body, const BodyKinematics& k, v1::BodyState* b) {
   b->set_body(body);
   if (k.position) to_proto(*k.position, b->mutable_position());
   if (k.velocity) to_proto(*k.velocity, b->mutable_velocity());
@@ -198,18 +197,32 @@ void Session::set_body(const std::string& body, const BodyKinematics& k) {
   for (const auto& x : k.node_positions) to_proto(x, b->add_node_positions());
   for (const auto& [name, r] : k.mode_rates) (*b->mutable_mode_rates())[name] = r;
   for (const auto& v : k.node_velocities) to_proto(v, b->add_node_velocities());
+}
+
+}  // namespace
+
+void Session::set_body(const std::string& body, const BodyKinematics& k) {
+  auto& c = conn();
+  v1::SetStateRequest req;
+  req.set_session_id(id_);
+  to_proto(body, k, req.add_bodies());
   auto r = c.call<v1::SetStateResponse>("SetState", true, [&](auto* ctx, auto* reply) {
     return c.stub->SetState(with_session(ctx, id_), req, reply);
   });
   time_ = r.session().time_s();
 }
 
-StepResult Session::step(double dt) {
+StepResult Session::step(double dt) { return step(dt, {}); }
+
+StepResult Session::step(double dt, const std::map<std::string, BodyKinematics>& bodies,
+                         const std::optional<Eigen::Vector3d>& wind) {
   auto& c = conn();
   v1::StepRequest req;
   req.set_session_id(id_);
   req.set_dt(dt);
   req.set_step_index(step_index_);
+  for (const auto& [name, k] : bodies) to_proto(name, k, req.add_bodies());
+  if (wind) to_proto(*wind, req.mutable_wind());
   auto r = c.call<v1::StepResponse>("Step", true, [&](auto* ctx, auto* reply) {
     return c.stub->Step(with_session(ctx, id_), req, reply);
   });
@@ -254,6 +267,18 @@ void Session::restore(const std::string& checkpoint, bool discard) {
   req.set_checkpoint_id(checkpoint);
   req.set_discard(discard);
   auto r = c.call<v1::RestoreStateResponse>("RestoreState", !discard, [&](auto* ctx, auto* reply) {
+    return c.stub->RestoreState(with_session(ctx, id_), req, reply);
+  });
+  time_ = r.session().time_s();
+  step_index_ = r.session().step_index();
+}
+
+void Session::restore_before_step(std::uint64_t index) {
+  auto& c = conn();
+  v1::RestoreStateRequest req;
+  req.set_session_id(id_);
+  req.set_before_step(index);
+  auto r = c.call<v1::RestoreStateResponse>("RestoreState", true, [&](auto* ctx, auto* reply) {
     return c.stub->RestoreState(with_session(ctx, id_), req, reply);
   });
   time_ = r.session().time_s();

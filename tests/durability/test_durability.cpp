@@ -550,3 +550,32 @@ TEST(Durability, FormatVersion1StoreContinuesAsAFreshReplay) {
   misread.mutable_fields(0)->set_doublet(7, static_cast<float>(d));
   EXPECT_NE(approximately(misread, state_new), "") << "the comparison misses a float32 misread";
 }
+
+// The one-call step and RestoreState(before_step) are written like every mutation; the previous
+// state itself lives in memory only: after a restart none is held until the next step.
+TEST(Durability, OneCallStepAndRestoreBeforeStepSurviveARestart) {
+  TempDir dir;
+  SessionManager reference(limits());
+  const auto r = create(reference, wing_request("a"));
+  for (std::uint64_t k = 0; k < 3; ++k) reference.acquire(r->id())->step(flight(static_cast<int>(k)), 0.02, k);
+
+  std::string id;
+  {
+    Store store(dir.path);
+    SessionManager m(limits(), with_store(store));
+    id = create(m, wing_request("a"))->id();
+    for (std::uint64_t k = 0; k < 4; ++k) m.acquire(id)->step(flight(static_cast<int>(k)), 0.02, k);
+    auto lease = m.acquire(id);
+    lease->restore_before_step(3);  // written before it returns
+    EXPECT_EQ(lease->info().step_index, 3u);
+  }  // "crash"
+  Store store(dir.path);
+  SessionManager m(limits(), with_store(store));
+  auto lease = m.acquire(id);
+  EXPECT_EQ(lease->info().step_index, 3u);
+  EXPECT_EQ(bits_of(lease->snapshot()), bits_of(reference.acquire(r->id())->snapshot()));
+  EXPECT_EQ(lease->previous_step(), std::nullopt);
+  EXPECT_EQ(code_of([&] { lease->restore_before_step(2); }), Code::kFailedPrecondition);
+  lease->step(flight(3), 0.01, 3);
+  EXPECT_EQ(lease->previous_step(), std::optional<std::uint64_t>(3));
+}

@@ -129,6 +129,48 @@ def test_save_restore_is_bit_identical(client):
             s.restore(cp)
 
 
+def _flight(k):
+    return {"wing": vortexd.BodyState(position=(0.1 * k, 0.0, 0.0), velocity=[0.0, 0.2, 0.3 * k],
+                                      angular_velocity=[0.0, 0.02 * k, 0.0])}
+
+
+def test_one_call_step_and_restore_before_step(client):
+    """Step(bodies=, wind=) gives the bits of SetState + Step; a failing one changes nothing;
+    restore_before_step takes the last step back and the retried step equals a fresh one."""
+    with client.create_session([small_wing()], density=1.2) as two, \
+            client.create_session([small_wing()], density=1.2) as one:
+        for k in range(3):
+            two.set_state(wind=WIND, bodies=_flight(k))
+            a = two.step(0.01)
+            b = one.step(0.01, wind=WIND, bodies=_flight(k))
+            assert a.load("wing").force.tobytes() == b.load("wing").force.tobytes()
+            assert a.load("wing").moment.tobytes() == b.load("wing").moment.tobytes()
+        assert one.step_index == 3
+        with pytest.raises(vortexd.InvalidArgument, match="unknown body 'nope'"):
+            one.step(0.01, bodies={"nope": vortexd.BodyState(velocity=[1.0, 0.0, 0.0])})
+        with pytest.raises(vortexd.InvalidArgument, match=r"bodies\[0\]\.velocity"):
+            one.step(0.01, bodies={"wing": vortexd.BodyState(velocity=[math.nan, 0.0, 0.0])})
+        with pytest.raises(vortexd.InvalidArgument, match="dt"):
+            one.step(0.0, wind=[1.0, 2.0, 3.0], bodies=_flight(9))
+        assert one.step_index == 3
+        # Nothing of the failed calls was applied: the next steps still agree.
+        before = one.get_loads(panel_fields=True, wake_geometry=True)
+        rejected = one.step(0.02, bodies=_flight(3))
+        assert rejected.step_index == 4
+        with pytest.raises(vortexd.FailedPrecondition, match="before_step = 3"):
+            one.restore_before_step(2)
+        info = one.restore_before_step(3)
+        assert info.step_index == 3 == one.step_index
+        after = one.get_loads(panel_fields=True, wake_geometry=True)
+        assert after.fields["wing"].doublet.tobytes() == before.fields["wing"].doublet.tobytes()
+        assert after.wakes["wing"].nodes.tobytes() == before.wakes["wing"].nodes.tobytes()
+        two.set_state(bodies=_flight(3))
+        a = two.step(0.01)
+        b = one.step(0.01, bodies=_flight(3))
+        assert not b.replayed
+        assert a.load("wing").force.tobytes() == b.load("wing").force.tobytes()
+
+
 def test_body_state_inputs(client):
     with client.create_session([small_wing()], density=1.2) as s:
         s.set_wind(WIND)

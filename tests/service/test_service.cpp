@@ -274,6 +274,20 @@ class Api {
     if (s.ok() && info) *info = response.session();
     return s;
   }
+  grpc::Status restore_before(const std::string& id, std::uint64_t index, v1::SessionInfo* info = nullptr,
+                              bool discard = false) {
+    v1::RestoreStateRequest r;
+    r.set_session_id(id);
+    r.set_before_step(index);
+    r.set_discard(discard);
+    v1::RestoreStateResponse response;
+    const grpc::Status s = stub_->RestoreState(context().get(), r, &response);
+    if (s.ok() && info) *info = response.session();
+    return s;
+  }
+  grpc::Status step(const v1::StepRequest& request, v1::StepResponse* out) {
+    return stub_->Step(context().get(), request, out);
+  }
 
  private:
   std::unique_ptr<Stub> stub_;
@@ -1160,3 +1174,175 @@ TEST(Service, KiteSteeringMirrorsSideForce) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// 9. The one-call step (StepRequest.bodies, wind) and RestoreState(before_step).
+
+namespace {
+
+/// Kinematics and wind of step k of a flight that changes every step (pose, rates, shape).
+v1::StepRequest flight_step(const std::string& id, std::uint64_t k, double dt, const std::string& body) {
+  v1::StepRequest r;
+  r.set_session_id(id);
+  r.set_dt(dt);
+  r.set_step_index(k);
+  set(r.mutable_wind(), wind_at(20.0 + 0.5 * static_cast<double>(k), 6.0));
+  auto* b = r.add_bodies();
+  b->set_body(body);
+  set(b->mutable_position(), Vector3(0.1 * static_cast<double>(k), 0.0, 0.02));
+  set(b->mutable_velocity(), Vector3(1.0, 0.2, 0.3 + 0.1 * static_cast<double>(k)));
+  set(b->mutable_angular_velocity(), Vector3(0.02, 0.05 * static_cast<double>(k), 0.0));
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(2.0 * kDeg * static_cast<double>(k), Vector3::UnitX()));
+  auto* a = b->mutable_attitude();
+  a->set_w(q.w());
+  a->set_x(q.x());
+  a->set_y(q.y());
+  a->set_z(q.z());
+  (*b->mutable_mode_amplitudes())["steering"] = 0.1 * static_cast<double>(k);
+  (*b->mutable_mode_rates())["steering"] = 0.1 / dt;
+  return r;
+}
+
+/// The same bodies and wind as a SetStateRequest.
+v1::SetStateRequest as_set_state(const v1::StepRequest& step) {
+  v1::SetStateRequest r;
+  r.set_session_id(step.session_id());
+  *r.mutable_bodies() = step.bodies();
+  if (step.has_wind()) *r.mutable_wind() = step.wind();
+  return r;
+}
+
+v1::BodySpec steering_wing() {
+  v1::BodySpec spec = wing_message("wing", kSmallWing);
+  auto* m = spec.add_modes();
+  m->set_name("steering");
+  m->set_steering_scale(0.2);
+  return spec;
+}
+
+}  // namespace
+
+TEST(Service, StepWithBodiesEqualsSetStateThenStep) {
+  InProcessDaemon daemon;
+  Api api(daemon);
+  std::string two_calls, one_call;
+  ASSERT_OK(api.create(create_request(steering_wing()), &two_calls));
+  ASSERT_OK(api.create(create_request(steering_wing()), &one_call));
+  for (std::uint64_t k = 0; k < 4; ++k) {
+    SCOPED_TRACE("step " + std::to_string(k));
+    const double dt = k % 2 ? 0.01 : 0.015;
+    v1::StepResponse a, b;
+    ASSERT_OK(api.set_state(as_set_state(flight_step(two_calls, k, dt, "wing"))));
+    ASSERT_OK(api.step(two_calls, dt, k, &a));
+    ASSERT_OK(api.step(flight_step(one_call, k, dt, "wing"), &b));
+    EXPECT_FALSE(b.replayed());
+    a.clear_summary();
+    b.clear_summary();
+    EXPECT_EQ(differences(a, b), "");
+    EXPECT_NE(a.loads(0).force().z(), 0.0);
+  }
+  v1::GetLoadsResponse la, lb;
+  ASSERT_OK(api.loads(two_calls, true, true, &la));
+  ASSERT_OK(api.loads(one_call, true, true, &lb));
+  EXPECT_EQ(differences(la, lb), "") << "fields and wakes";
+  // The retry of the last one-call step answers its stored result (its bodies are not applied).
+  v1::StepResponse again;
+  v1::StepRequest retry = flight_step(one_call, 3, 0.01, "wing");
+  set(retry.mutable_bodies(0)->mutable_velocity(), Vector3(9.0, 9.0, 9.0));
+  ASSERT_OK(api.step(retry, &again));
+  EXPECT_TRUE(again.replayed());
+  v1::GetLoadsResponse lc;
+  ASSERT_OK(api.loads(one_call, true, true, &lc));
+  EXPECT_EQ(differences(lb, lc), "");
+}
+
+TEST_F(ServiceErrors, FailingStepWithBodiesLeavesTheSessionUnchanged) {
+  ASSERT_NO_FATAL_FAILURE(start());
+  const std::uint64_t index = before_.info.step_index();
+  struct Bad {
+    const char* what;
+    std::function<void(v1::StepRequest&)> spoil;
+    grpc::StatusCode code;
+    const char* in_message;
+  };
+  const std::vector<Bad> bad = {
+      {"dt = 0", [](v1::StepRequest& r) { r.set_dt(0.0); }, grpc::StatusCode::INVALID_ARGUMENT, "dt"},
+      {"dt over max_step", [](v1::StepRequest& r) { r.set_dt(1e3); }, grpc::StatusCode::INVALID_ARGUMENT,
+       "max_step"},
+      {"unknown body", [](v1::StepRequest& r) { r.mutable_bodies(0)->set_body("nope"); },
+       grpc::StatusCode::INVALID_ARGUMENT, "unknown body 'nope'"},
+      {"NaN velocity", [](v1::StepRequest& r) { r.mutable_bodies(0)->mutable_velocity()->set_y(kNaN); },
+       grpc::StatusCode::INVALID_ARGUMENT, "bodies[0].velocity"},
+      {"NaN wind", [](v1::StepRequest& r) { r.mutable_wind()->set_x(kNaN); },
+       grpc::StatusCode::INVALID_ARGUMENT, "wind"},
+      {"unknown mode", [](v1::StepRequest& r) { (*r.mutable_bodies(0)->mutable_mode_amplitudes())["u"] = 1.0; },
+       grpc::StatusCode::INVALID_ARGUMENT, "unknown mode 'u'"},
+      {"wrong index", [&](v1::StepRequest& r) { r.set_step_index(index + 1); }, grpc::StatusCode::ABORTED,
+       "step_index"},
+  };
+  for (const Bad& b : bad) {
+    SCOPED_TRACE(b.what);
+    v1::StepRequest r = flight_step(subject_, index, 0.01, body_name_);
+    b.spoil(r);
+    v1::StepResponse response;
+    expect_code(api_->step(r, &response), b.code, b.in_message);
+  }
+  // No failed step became the last step: the previous state is still the one before step 1.
+  expect_code(api_->restore_before(subject_, index), grpc::StatusCode::FAILED_PRECONDITION,
+              "before_step = " + std::to_string(index - 1));
+  // The next (plain) step of subject and control agree: no kinematics, wind or shape was applied.
+  expect_subject_unchanged();
+}
+
+TEST(Service, RestoreBeforeStepRestoresAndTheRetriedStepEqualsAFreshOne) {
+  InProcessDaemon daemon;
+  Api api(daemon);
+  std::string id, fresh, untouched;
+  for (std::string* s : {&id, &fresh, &untouched}) ASSERT_OK(api.create(create_request(steering_wing()), s));
+  v1::StepResponse r;
+  EXPECT_EQ(api.restore_before(untouched, 0).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  for (std::uint64_t k = 0; k < 3; ++k) {
+    ASSERT_OK(api.step(flight_step(id, k, 0.01, "wing"), &r));
+    ASSERT_OK(api.step(flight_step(fresh, k, 0.01, "wing"), &r));
+  }
+  const Snapshot before = snapshot(api, id);
+
+  // A rejected step (dt 0.02), rolled back, and retried with a smaller dt.
+  ASSERT_OK(api.step(flight_step(id, 3, 0.02, "wing"), &r));
+  EXPECT_EQ(r.step_index(), 4u);
+  v1::SessionInfo info;
+  EXPECT_EQ(api.restore_before(id, 3, nullptr, /*discard=*/true).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  ASSERT_OK(api.restore_before(id, 3, &info));
+  EXPECT_EQ(info.step_index(), 3u);
+  EXPECT_EQ(info.session_id(), id);
+  expect_unchanged(before, snapshot(api, id));
+  ASSERT_OK(api.restore_before(id, 3));  // a retried RestoreState: the same state
+  expect_unchanged(before, snapshot(api, id));
+  // The step before it still replays.
+  v1::StepResponse replay;
+  ASSERT_OK(api.step(id, 0.01, 2, &replay));
+  EXPECT_TRUE(replay.replayed());
+
+  v1::StepResponse retried, once;
+  ASSERT_OK(api.step(flight_step(id, 3, 0.01, "wing"), &retried));
+  ASSERT_OK(api.step(flight_step(fresh, 3, 0.01, "wing"), &once));
+  EXPECT_FALSE(retried.replayed());
+  retried.clear_summary();
+  once.clear_summary();
+  EXPECT_EQ(differences(retried, once), "");
+  v1::GetLoadsResponse la, lb;
+  ASSERT_OK(api.loads(id, true, true, &la));
+  ASSERT_OK(api.loads(fresh, true, true, &lb));
+  EXPECT_EQ(differences(la, lb), "") << "fields and wakes";
+
+  // Only the last step's previous state is held.
+  for (std::uint64_t wrong : {std::uint64_t{2}, std::uint64_t{4}}) {
+    const grpc::Status s = api.restore_before(id, wrong);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << text(s);
+    EXPECT_NE(s.error_message().find("before_step = 3"), std::string::npos) << s.error_message();
+  }
+  // Checkpoints still work next to it.
+  std::string cp;
+  ASSERT_OK(api.save(id, &cp));
+  ASSERT_OK(api.restore(id, cp));
+}

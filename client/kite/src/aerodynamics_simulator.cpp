@@ -23,14 +23,16 @@ AerodynamicsSimulator::AerodynamicsSimulator(client::Session session, const Cosi
 
 void AerodynamicsSimulator::save() {
   const auto t0 = Clock::now();
-  saved_.session = session_.save();
+  saved_.step_index = session_.step_index();
   saved_.state = state_;
   timing_.aero_rpc += seconds_since(t0);
 }
 
 void AerodynamicsSimulator::restore() {
   const auto t0 = Clock::now();
-  session_.restore(saved_.session);
+  // The probes of measure_added_mass restore their own checkpoint, so the session has moved
+  // only by the step() since save(), if any.
+  if (session_.step_index() != saved_.step_index) session_.restore_before_step(saved_.step_index);
   state_ = saved_.state;
   timing_.aero_rpc += seconds_since(t0);
 }
@@ -149,8 +151,7 @@ void AerodynamicsSimulator::step(double t, double h) {
   const GeneralisedVelocity lag =
       first ? GeneralisedVelocity::Zero() : GeneralisedVelocity((q - state_.q_previous) / h);
   state_.q_previous = q;
-  session_.set_body("kite", k);
-  const client::StepResult r = session_.step(h);
+  const client::StepResult r = session_.step(h, {{"kite", k}});
   state_.loads = r.loads.at(0);
   state_.iterations = r.iterations;
   timing_.aero_solver += r.wall_time;

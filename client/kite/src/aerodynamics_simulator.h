@@ -1,13 +1,15 @@
 // The aerodynamics simulator of the co-simulation (cosimulation.h, step 2): the vortexd
 // session. Private to vortexd_kite.
 //
-// Over [t, t + h]: SetState with the kite's pose, velocity and angular velocity at t (from the
-// coupling's kite state) and the steering shape of the coupling, then Step(h); the session
-// answers the pressure loads at t + h. It hands the kite-tether ODE the load to hold over the
+// Over [t, t + h]: one Step(h) RPC carrying the kite's pose, velocity and angular velocity at t
+// (from the coupling's kite state) and the steering shape of the coupling (the same bits as
+// SetState then Step); the session answers the pressure loads at t + h. It hands the kite-tether ODE the load to hold over the
 // step (coupling.h, OdeLoad): with implicit_added_mass, the session's load with its added-mass
 // reaction -B (q_n - q_{n-1}) / h_n put back, and B itself (cosimulation.h, "Added mass").
 //
-// Checkpoint: a SaveState of the session (RestoreState on restore) and a copy of State. The
+// Checkpoint: the session's step index (no RPC) and a copy of State; restore() is one
+// RestoreState(before_step) back to the session's state before the step taken since (the
+// server keeps it with every step), none when no step was taken. The
 // added-mass table is an estimate, not state: it is measured at the first released step (and
 // every added_mass_update seconds) and kept through rollbacks, so a retried step does not
 // measure it again.
@@ -47,7 +49,8 @@ class AerodynamicsSimulator final : public cosim::Simulator {
   const State& current() const { return state_; }
   const client::Session& session() const { return session_; }
 
-  /// SaveState / RestoreState (client::Error on an RPC failure) and a copy of State.
+  /// The step index / RestoreState(before_step) (client::Error on an RPC failure) and a copy
+  /// of State.
   void save() override;
   void restore() override;
   /// Throws client::Error on an RPC failure.
@@ -57,7 +60,7 @@ class AerodynamicsSimulator final : public cosim::Simulator {
 
  private:
   struct Checkpoint {
-    std::string session;  ///< SaveState's checkpoint
+    std::uint64_t step_index = 0;  ///< the session's step index at save()
     State state;
   };
   client::BodyKinematics kinematics(const Eigen::VectorXd& y, double u, double u_rate,

@@ -20,7 +20,7 @@ Contract
   * Step is retried with the same step_index and dt: the server answers the stored result
     (``StepResult.replayed``) instead of stepping twice.
   * SetState is retried (absolute values: idempotent).
-  * RestoreState is retried only when ``discard`` is False.
+  * RestoreState is retried only when ``discard`` is False (always for before_step).
   * GetLoads, ListSessions, ServerInfo, CloseSession are retried (read-only / idempotent; a
     NOT_FOUND on a retried CloseSession counts as success).
 
@@ -72,6 +72,15 @@ RETRY_POLICY: Dict[str, tuple] = {
 def _moment_points(target: Any, points: Optional[Mapping[str, Sequence[float]]]) -> None:
     for name, p in (points or {}).items():
         set_vec3(target[name], p, f"moment_points['{name}']")
+
+
+def _state(req: Any, wind: Optional[Sequence[float]],
+           bodies: Optional[Mapping[str, "BodyState"]]) -> None:
+    """The wind and bodies of a SetStateRequest or a StepRequest (the same fields in both)."""
+    if wind is not None:
+        set_vec3(req.wind, wind, "wind")
+    for name, state in (bodies or {}).items():
+        req.bodies.append(state.to_proto(name))
 
 
 class Client:
@@ -266,10 +275,7 @@ class Session:
         InvalidArgument for an unknown body or bad values, naming the field."""
         self._check()
         req = pb.SetStateRequest(session_id=self.id)
-        if wind is not None:
-            set_vec3(req.wind, wind, "wind")
-        for name, state in (bodies or {}).items():
-            req.bodies.append(state.to_proto(name))
+        _state(req, wind, bodies)
         return self._update(SessionInfo.from_proto(self.client.call("SetState", req).session))
 
     def set_wind(self, wind: Sequence[float]) -> SessionInfo:
@@ -289,15 +295,20 @@ class Session:
     # -- stepping and loads ------------------------------------------------------------------
 
     def step(self, dt: float, *, moment_points: Optional[Mapping[str, Sequence[float]]] = None,
-             deadline: Optional[float] = None) -> StepResult:
+             deadline: Optional[float] = None, wind: Optional[Sequence[float]] = None,
+             bodies: Optional[Mapping[str, BodyState]] = None) -> StepResult:
         """Step (retried with the same step_index and dt): advances by ``dt`` (s, > 0) from the
         session's step index and answers the loads at the new time; increments
         ``step_index`` (a replayed answer counts as success). ``moment_points``: per body, the
         moment reference point in W (default: each body's reference moment_point). Aborted when
-        another client stepped this session meanwhile."""
+        another client stepped this session meanwhile. ``wind`` and ``bodies`` (as
+        :meth:`set_state`) are applied in the same call, just before the step and atomically
+        with it: the same bits as ``set_state`` then ``step``, one round trip; on any error the
+        session is unchanged."""
         self._check()
         req = pb.StepRequest(session_id=self.id, dt=float(dt), step_index=self.step_index)
         _moment_points(req.moment_points, moment_points)
+        _state(req, wind, bodies)
         result = StepResult.from_proto(self.client.call("Step", req, deadline=deadline))
         self.time = result.time
         self.step_index = result.step_index
@@ -338,6 +349,18 @@ class Session:
         cid = checkpoint.id if isinstance(checkpoint, Checkpoint) else str(checkpoint)
         req = pb.RestoreStateRequest(session_id=self.id, checkpoint_id=cid, discard=discard)
         reply = self.client.call("RestoreState", req, retry=not discard)
+        return self._update(SessionInfo.from_proto(reply.session))
+
+    def restore_before_step(self, index: int) -> SessionInfo:
+        """RestoreState(before_step) (retried): rolls the session back bit for bit to its state
+        before the step that started at step index ``index`` (before that step's bodies and
+        wind); ``step_index`` is ``index`` again, so the step can be retried, e.g. with a smaller
+        dt. Only the last step's previous state is held, in the daemon's memory:
+        FailedPrecondition (naming the index held) for any other index, before the first step,
+        and after a daemon restart until the next step."""
+        self._check()
+        req = pb.RestoreStateRequest(session_id=self.id, before_step=int(index))
+        reply = self.client.call("RestoreState", req)
         return self._update(SessionInfo.from_proto(reply.session))
 
     # -- lifetime -----------------------------------------------------------------------------

@@ -18,7 +18,7 @@
 //     * Step is retried with the same step_index and dt: the server answers the stored result
 //       (replayed) instead of stepping twice.
 //     * SetState is retried (absolute values: idempotent).
-//     * RestoreState is retried only when discard == false.
+//     * RestoreState is retried only when discard == false (always for restore_before_step).
 //     * GetLoads, ListSessions, ServerInfo, CloseSession are retried (read-only / idempotent;
 //       a NOT_FOUND on a retried CloseSession counts as success).
 //   After the last attempt the UNAVAILABLE Error is thrown.
@@ -138,12 +138,22 @@ class Session {
   /// Advances by dt (s) with the session's current step index; increments it on success
   /// (a replayed answer counts as success).
   StepResult step(double dt);
+  /// The one-call step: Step with these bodies' kinematics (by body name) and, when given, the
+  /// wind (W, m/s), applied by the server just before the step and atomically with it. The
+  /// same bits as set_body() for each body and set_wind() followed by step(dt), in one round
+  /// trip; on any error the server's session is unchanged. Retried as step(dt).
+  StepResult step(double dt, const std::map<std::string, BodyKinematics>& bodies,
+                  const std::optional<Eigen::Vector3d>& wind = std::nullopt);
   /// Current loads (GetLoads).
   std::vector<Loads> loads();
   /// SaveState: returns the checkpoint id. Not retried.
   std::string save();
   /// RestoreState; re-reads time and step index from the server's answer.
   void restore(const std::string& checkpoint, bool discard = false);
+  /// RestoreState(before_step): back, bit for bit, to the state before the step that started
+  /// at step index `index` (the server keeps it for the last step only, in memory); the step
+  /// index is `index` again. Error(FAILED_PRECONDITION) for any other index. Retried.
+  void restore_before_step(std::uint64_t index);
   /// Closes the session on the server (idempotent on this object). Throws on failure.
   void close();
 
