@@ -123,6 +123,58 @@ TEST_F(ClientTest, SaveStepRestoreStepIsIdentical) {
   }
 }
 
+/// Kinematics of step k of a flight that changes every step.
+BodyKinematics flight(std::uint64_t k) {
+  BodyKinematics b;
+  b.position = Eigen::Vector3d(0.1 * double(k), 0.0, 0.0);
+  b.velocity = Eigen::Vector3d(0.0, 0.2, 0.3 * double(k));
+  b.angular_velocity = Eigen::Vector3d(0.0, 0.02 * double(k), 0.0);
+  return b;
+}
+
+void expect_same_loads(const vortexd::client::StepResult& a, const vortexd::client::StepResult& b) {
+  EXPECT_EQ(a.step_index, b.step_index);
+  EXPECT_EQ(a.time, b.time);
+  ASSERT_EQ(a.loads.size(), b.loads.size());
+  for (std::size_t i = 0; i < a.loads.size(); ++i) {
+    EXPECT_EQ(a.loads[i].force, b.loads[i].force);
+    EXPECT_EQ(a.loads[i].moment, b.loads[i].moment);
+  }
+}
+
+TEST_F(ClientTest, OneCallStepAndRestoreBeforeStep) {
+  Session two = client_->create_session(small_wing());
+  Session one = client_->create_session(small_wing());
+  for (std::uint64_t k = 0; k < 3; ++k) {
+    two.set_wind(wind());
+    two.set_body("wing", flight(k));
+    const auto a = two.step(0.02);
+    const auto b = one.step(0.02, {{"wing", flight(k)}}, wind());
+    expect_same_loads(a, b);
+  }
+  try {
+    one.step(0.02, {{"nope", flight(3)}});
+    ADD_FAILURE() << "no Error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), grpc::StatusCode::INVALID_ARGUMENT) << e.what();
+  }
+  EXPECT_EQ(one.step_index(), 3u);
+  one.step(0.04, {{"wing", flight(3)}});  // rejected by the caller: take it back
+  EXPECT_EQ(one.step_index(), 4u);
+  one.restore_before_step(3);
+  EXPECT_EQ(one.step_index(), 3u);
+  EXPECT_NEAR(one.time(), 0.06, 1e-12);
+  two.set_body("wing", flight(3));
+  expect_same_loads(two.step(0.02), one.step(0.02, {{"wing", flight(3)}}));
+  try {
+    one.restore_before_step(2);
+    ADD_FAILURE() << "no Error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), grpc::StatusCode::FAILED_PRECONDITION) << e.what();
+    EXPECT_NE(e.message().find("before_step = 3"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(ClientTest, InvalidDtThrowsInvalidArgument) {
   Session s = client_->create_session(small_wing());
   s.set_wind(wind());
@@ -207,6 +259,7 @@ class UnavailableServer final : public vortexd::v1::Aerodynamics::Service {
     std::chrono::system_clock::duration deadline_left;
     std::uint64_t step_index = 0;
     double dt = 0;
+    int bodies = 0;
   };
   UnavailableServer() {
     grpc::ServerBuilder builder;
@@ -232,7 +285,7 @@ class UnavailableServer final : public vortexd::v1::Aerodynamics::Service {
     return refuse(c, "SetState");
   }
   grpc::Status Step(S* c, const vortexd::v1::StepRequest* q, vortexd::v1::StepResponse*) override {
-    return refuse(c, "Step", q->step_index(), q->dt());
+    return refuse(c, "Step", q->step_index(), q->dt(), q->bodies_size());
   }
   grpc::Status GetLoads(S* c, const vortexd::v1::GetLoadsRequest*, vortexd::v1::GetLoadsResponse*) override {
     return refuse(c, "GetLoads");
@@ -254,8 +307,8 @@ class UnavailableServer final : public vortexd::v1::Aerodynamics::Service {
   }
 
  private:
-  grpc::Status refuse(S* c, const char* rpc, std::uint64_t step_index = 0, double dt = 0) {
-    Attempt a{rpc, "", c->deadline() - std::chrono::system_clock::now(), step_index, dt};
+  grpc::Status refuse(S* c, const char* rpc, std::uint64_t step_index = 0, double dt = 0, int bodies = 0) {
+    Attempt a{rpc, "", c->deadline() - std::chrono::system_clock::now(), step_index, dt, bodies};
     const auto header = c->client_metadata().find("x-vortexd-session");
     if (header != c->client_metadata().end()) a.session_header.assign(header->second.data(), header->second.size());
     const std::lock_guard lock(mutex_);
@@ -312,6 +365,14 @@ TEST(ClientRetries, UnavailableIsRetriedExactlyWhereSafe) {
     EXPECT_EQ(a.dt, 0.025) << "and its dt";
   }
   EXPECT_EQ(s.step_index(), 0u);
+  const auto one_call = attempts("Step", [&] { s.step(0.025, {{"wing", BodyKinematics{}}}); });
+  ASSERT_EQ(one_call.size(), 3u);
+  for (const auto& a : one_call) {
+    EXPECT_EQ(a.step_index, 0u) << "a retried one-call Step repeats its step_index";
+    EXPECT_EQ(a.dt, 0.025) << "and its dt";
+    EXPECT_EQ(a.bodies, 1) << "and its bodies";
+  }
+  EXPECT_EQ(attempts("RestoreState", [&] { s.restore_before_step(0); }).size(), 3u);
   EXPECT_EQ(attempts("GetLoads", [&] { s.loads(); }).size(), 3u);
   EXPECT_EQ(attempts("SaveState", [&] { s.save(); }).size(), 1u) << "each SaveState makes a checkpoint";
   EXPECT_EQ(attempts("RestoreState", [&] { s.restore("cp-1"); }).size(), 3u);
