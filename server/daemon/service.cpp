@@ -307,7 +307,8 @@ grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::StepRequest&
         return context->IsCancelled();
       };
     }
-    const session::StepResult result = s->step(update, request.dt(), request.step_index(), points, cancel);
+    const session::StepResult result =
+        s->step(update, request.dt(), request.step_index(), points, cancel);
     if (hook) hook(StepPoint::kCommitted, context);
     if (options_.metrics) {
       if (result.replayed)
@@ -357,7 +358,8 @@ grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::RestoreState
     const auto s = find(c, request.session_id());
     if (request.target_case() == v1::RestoreStateRequest::kBeforeStep) {
       if (request.discard())
-        throw SessionError(Code::kInvalidArgument, "discard: applies to checkpoint_id only, not before_step");
+        throw SessionError(Code::kInvalidArgument,
+                           "discard: applies to checkpoint_id only, not before_step");
       s->restore_before_step(request.before_step());
     } else {
       if (request.checkpoint_id().empty())

@@ -464,7 +464,8 @@ StepResult Session::step(const StateUpdate& update, double dt, std::uint64_t exp
   }
 
   const bool updates = !update.bodies.empty() || update.wind.has_value();
-  Snapshot next = updates ? updated(update) : Snapshot{now_.state, now_.amplitudes, now_.rates, {}, 0.0};
+  Snapshot next =
+      updates ? updated(update) : Snapshot{now_.state, now_.amplitudes, now_.rates, {}, 0.0};
 
   double max_step = 0.0;
   try {
@@ -519,9 +520,10 @@ void Session::restore_before_step(std::uint64_t index) {
              ": no previous state is held (none before the first step, nor after the daemon "
              "restarted or evicted the session until its next Step)");
   if (*held != index)
-    fail(Code::kFailedPrecondition, "before_step = " + std::to_string(index) +
-                                        ": only the state before the last step is held, before_step = " +
-                                        std::to_string(*held));
+    fail(Code::kFailedPrecondition,
+         "before_step = " + std::to_string(index) +
+             ": only the state before the last step is held, before_step = " +
+             std::to_string(*held));
   persist(&*previous_, &*previous_, nullptr, {}, checkpoint_counter_, saved_states());
   now_ = *previous_;
   publish();

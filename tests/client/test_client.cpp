@@ -307,7 +307,8 @@ class UnavailableServer final : public vortexd::v1::Aerodynamics::Service {
   }
 
  private:
-  grpc::Status refuse(S* c, const char* rpc, std::uint64_t step_index = 0, double dt = 0, int bodies = 0) {
+  grpc::Status refuse(S* c, const char* rpc, std::uint64_t step_index = 0, double dt = 0,
+                      int bodies = 0) {
     Attempt a{rpc, "", c->deadline() - std::chrono::system_clock::now(), step_index, dt, bodies};
     const auto header = c->client_metadata().find("x-vortexd-session");
     if (header != c->client_metadata().end()) a.session_header.assign(header->second.data(), header->second.size());

@@ -557,7 +557,8 @@ TEST(Durability, OneCallStepAndRestoreBeforeStepSurviveARestart) {
   TempDir dir;
   SessionManager reference(limits());
   const auto r = create(reference, wing_request("a"));
-  for (std::uint64_t k = 0; k < 3; ++k) reference.acquire(r->id())->step(flight(static_cast<int>(k)), 0.02, k);
+  for (std::uint64_t k = 0; k < 3; ++k)
+    reference.acquire(r->id())->step(flight(static_cast<int>(k)), 0.02, k);
 
   std::string id;
   {

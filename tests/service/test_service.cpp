@@ -274,14 +274,14 @@ class Api {
     if (s.ok() && info) *info = response.session();
     return s;
   }
-  grpc::Status restore_before(const std::string& id, std::uint64_t index, v1::SessionInfo* info = nullptr,
-                              bool discard = false) {
+  grpc::Status restore_before(const std::string& id, std::uint64_t index,
+                              v1::SessionInfo* info = nullptr, bool discard = false) {
     v1::RestoreStateRequest r;
     r.set_session_id(id);
     r.set_before_step(index);
     r.set_discard(discard);
     v1::RestoreStateResponse response;
-    const grpc::Status s = stub_->RestoreState(context().get(), r, &response);
+    grpc::Status s = stub_->RestoreState(context().get(), r, &response);
     if (s.ok() && info) *info = response.session();
     return s;
   }
@@ -1181,7 +1181,8 @@ TEST(Service, KiteSteeringMirrorsSideForce) {
 namespace {
 
 /// Kinematics and wind of step k of a flight that changes every step (pose, rates, shape).
-v1::StepRequest flight_step(const std::string& id, std::uint64_t k, double dt, const std::string& body) {
+v1::StepRequest flight_step(const std::string& id, std::uint64_t k, double dt,
+                            const std::string& body) {
   v1::StepRequest r;
   r.set_session_id(id);
   r.set_dt(dt);
@@ -1192,7 +1193,8 @@ v1::StepRequest flight_step(const std::string& id, std::uint64_t k, double dt, c
   set(b->mutable_position(), Vector3(0.1 * static_cast<double>(k), 0.0, 0.02));
   set(b->mutable_velocity(), Vector3(1.0, 0.2, 0.3 + 0.1 * static_cast<double>(k)));
   set(b->mutable_angular_velocity(), Vector3(0.02, 0.05 * static_cast<double>(k), 0.0));
-  const Eigen::Quaterniond q(Eigen::AngleAxisd(2.0 * kDeg * static_cast<double>(k), Vector3::UnitX()));
+  const Eigen::Quaterniond q(
+      Eigen::AngleAxisd(2.0 * kDeg * static_cast<double>(k), Vector3::UnitX()));
   auto* a = b->mutable_attitude();
   a->set_w(q.w());
   a->set_x(q.x());
@@ -1266,19 +1268,22 @@ TEST_F(ServiceErrors, FailingStepWithBodiesLeavesTheSessionUnchanged) {
     const char* in_message;
   };
   const std::vector<Bad> bad = {
-      {"dt = 0", [](v1::StepRequest& r) { r.set_dt(0.0); }, grpc::StatusCode::INVALID_ARGUMENT, "dt"},
-      {"dt over max_step", [](v1::StepRequest& r) { r.set_dt(1e3); }, grpc::StatusCode::INVALID_ARGUMENT,
-       "max_step"},
+      {"dt = 0", [](v1::StepRequest& r) { r.set_dt(0.0); }, grpc::StatusCode::INVALID_ARGUMENT,
+       "dt"},
+      {"dt over max_step", [](v1::StepRequest& r) { r.set_dt(1e3); },
+       grpc::StatusCode::INVALID_ARGUMENT, "max_step"},
       {"unknown body", [](v1::StepRequest& r) { r.mutable_bodies(0)->set_body("nope"); },
        grpc::StatusCode::INVALID_ARGUMENT, "unknown body 'nope'"},
-      {"NaN velocity", [](v1::StepRequest& r) { r.mutable_bodies(0)->mutable_velocity()->set_y(kNaN); },
+      {"NaN velocity",
+       [](v1::StepRequest& r) { r.mutable_bodies(0)->mutable_velocity()->set_y(kNaN); },
        grpc::StatusCode::INVALID_ARGUMENT, "bodies[0].velocity"},
       {"NaN wind", [](v1::StepRequest& r) { r.mutable_wind()->set_x(kNaN); },
        grpc::StatusCode::INVALID_ARGUMENT, "wind"},
-      {"unknown mode", [](v1::StepRequest& r) { (*r.mutable_bodies(0)->mutable_mode_amplitudes())["u"] = 1.0; },
+      {"unknown mode",
+       [](v1::StepRequest& r) { (*r.mutable_bodies(0)->mutable_mode_amplitudes())["u"] = 1.0; },
        grpc::StatusCode::INVALID_ARGUMENT, "unknown mode 'u'"},
-      {"wrong index", [&](v1::StepRequest& r) { r.set_step_index(index + 1); }, grpc::StatusCode::ABORTED,
-       "step_index"},
+      {"wrong index", [&](v1::StepRequest& r) { r.set_step_index(index + 1); },
+       grpc::StatusCode::ABORTED, "step_index"},
   };
   for (const Bad& b : bad) {
     SCOPED_TRACE(b.what);
@@ -1298,7 +1303,8 @@ TEST(Service, RestoreBeforeStepRestoresAndTheRetriedStepEqualsAFreshOne) {
   InProcessDaemon daemon;
   Api api(daemon);
   std::string id, fresh, untouched;
-  for (std::string* s : {&id, &fresh, &untouched}) ASSERT_OK(api.create(create_request(steering_wing()), s));
+  for (std::string* s : {&id, &fresh, &untouched})
+    ASSERT_OK(api.create(create_request(steering_wing()), s));
   v1::StepResponse r;
   EXPECT_EQ(api.restore_before(untouched, 0).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
   for (std::uint64_t k = 0; k < 3; ++k) {
@@ -1311,7 +1317,8 @@ TEST(Service, RestoreBeforeStepRestoresAndTheRetriedStepEqualsAFreshOne) {
   ASSERT_OK(api.step(flight_step(id, 3, 0.02, "wing"), &r));
   EXPECT_EQ(r.step_index(), 4u);
   v1::SessionInfo info;
-  EXPECT_EQ(api.restore_before(id, 3, nullptr, /*discard=*/true).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(api.restore_before(id, 3, nullptr, /*discard=*/true).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
   ASSERT_OK(api.restore_before(id, 3, &info));
   EXPECT_EQ(info.step_index(), 3u);
   EXPECT_EQ(info.session_id(), id);

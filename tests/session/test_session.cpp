@@ -1018,10 +1018,13 @@ TEST(Session, AFailingStepWithAnUpdateLeavesTheSessionUnchanged) {
       {"dt = 0", 0.0, 1, [](StateUpdate&) {}, Code::kInvalidArgument},
       {"dt NaN", kNaN, 1, [](StateUpdate&) {}, Code::kInvalidArgument},
       {"dt over max_step", 1e3, 1, [](StateUpdate&) {}, Code::kInvalidArgument},
-      {"unknown body", kDt, 1, [](StateUpdate& u) { u.bodies[0].body = "nope"; }, Code::kInvalidArgument},
-      {"NaN velocity", kDt, 1, [](StateUpdate& u) { u.bodies[0].velocity = Vector3(0.0, kNaN, 0.0); },
+      {"unknown body", kDt, 1, [](StateUpdate& u) { u.bodies[0].body = "nope"; },
        Code::kInvalidArgument},
-      {"NaN wind", kDt, 1, [](StateUpdate& u) { u.wind = Vector3(kNaN, 0.0, 0.0); }, Code::kInvalidArgument},
+      {"NaN velocity", kDt, 1,
+       [](StateUpdate& u) { u.bodies[0].velocity = Vector3(0.0, kNaN, 0.0); },
+       Code::kInvalidArgument},
+      {"NaN wind", kDt, 1, [](StateUpdate& u) { u.wind = Vector3(kNaN, 0.0, 0.0); },
+       Code::kInvalidArgument},
       {"unknown mode", kDt, 1, [](StateUpdate& u) { u.bodies[0].mode_amplitudes["x"] = 1.0; },
        Code::kInvalidArgument},
       {"wrong index", kDt, 5, [](StateUpdate&) {}, Code::kAborted},
@@ -1044,7 +1047,8 @@ TEST(Session, AFailingStepWithAnUpdateLeavesTheSessionUnchanged) {
             }).find("bodies[0].velocity"),
             std::string::npos);
   // And the next step agrees with the reference's.
-  expect_same_loads(s->step(changing_flight(1), kDt, 1), reference->step(changing_flight(1), kDt, 1));
+  expect_same_loads(s->step(changing_flight(1), kDt, 1),
+                    reference->step(changing_flight(1), kDt, 1));
 }
 
 TEST(Session, RestoreBeforeStepIsBitIdenticalAndTheRetryEqualsAFreshStep) {
@@ -1078,7 +1082,8 @@ TEST(Session, RestoreBeforeStepIsBitIdenticalAndTheRetryEqualsAFreshStep) {
 
   for (std::uint64_t wrong : {std::uint64_t{2}, std::uint64_t{4}}) {
     EXPECT_EQ(code_of([&] { s->restore_before_step(wrong); }), Code::kFailedPrecondition);
-    EXPECT_NE(message_of([&] { s->restore_before_step(wrong); }).find("before_step = 3"), std::string::npos);
+    EXPECT_NE(message_of([&] { s->restore_before_step(wrong); }).find("before_step = 3"),
+              std::string::npos);
   }
   // A replayed retry does not replace the previous state.
   EXPECT_TRUE(s->step(kDt, 3).replayed);

@@ -3,9 +3,10 @@
 //
 // Over [t, t + h]: one Step(h) RPC carrying the kite's pose, velocity and angular velocity at t
 // (from the coupling's kite state) and the steering shape of the coupling (the same bits as
-// SetState then Step); the session answers the pressure loads at t + h. It hands the kite-tether ODE the load to hold over the
-// step (coupling.h, OdeLoad): with implicit_added_mass, the session's load with its added-mass
-// reaction -B (q_n - q_{n-1}) / h_n put back, and B itself (cosimulation.h, "Added mass").
+// SetState then Step); the session answers the pressure loads at t + h. It hands the kite-tether
+// ODE the load to hold over the step (coupling.h, OdeLoad): with implicit_added_mass, the session's
+// load with its added-mass reaction -B (q_n - q_{n-1}) / h_n put back, and B itself
+// (cosimulation.h, "Added mass").
 //
 // Checkpoint: the session's step index (no RPC) and a copy of State; restore() is one
 // RestoreState(before_step) back to the session's state before the step taken since (the

@@ -25,13 +25,14 @@
 //   (neither stored nor recovered): after a restart or an eviction none is held until the next
 //   step. Writing it would cost a second snapshot write per step (see Session::step).
 // - Checkpoints: save() stores a copy of the whole session state (panel State, mode amplitudes
-//   and rates, step index, the stored last step) under a new id; at most Limits::max_saved_states are kept,
-//   saving more evicts the oldest. restore(id) puts it back bit for bit; later calls then give
-//   bit-identical results.
+//   and rates, step index, the stored last step) under a new id; at most Limits::max_saved_states
+//   are kept, saving more evicts the oldest. restore(id) puts it back bit for bit; later calls then
+//   give bit-identical results.
 // - Durability (optional, store.h): a session attached to a Store writes every mutation
-//   (set_state, step, save, restore, restore_before_step) to the store before it commits it in memory and returns;
-//   a failed write throws (kInternal, or kResourceExhausted when the disk is full) and leaves
-//   the session as it was. A retried step answered from the stored result writes nothing.
+//   (set_state, step, save, restore, restore_before_step) to the store before it commits it in
+//   memory and returns; a failed write throws (kInternal, or kResourceExhausted when the disk is
+//   full) and leaves the session as it was. A retried step answered from the stored result writes
+//   nothing.
 #pragma once
 
 #include <atomic>
