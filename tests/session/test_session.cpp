@@ -1018,6 +1018,9 @@ TEST(Session, AFailingStepWithAnUpdateLeavesTheSessionUnchanged) {
       {"dt = 0", 0.0, 1, [](StateUpdate&) {}, Code::kInvalidArgument},
       {"dt NaN", kNaN, 1, [](StateUpdate&) {}, Code::kInvalidArgument},
       {"dt over max_step", 1e3, 1, [](StateUpdate&) {}, Code::kInvalidArgument},
+      // max_step is that of the updated state (as SetState then Step): 1e6 m/s is 5e-4 s
+      {"dt over max_step after the update", kDt, 1,
+       [](StateUpdate& u) { u.wind = Vector3(1e6, 0.0, 0.0); }, Code::kInvalidArgument},
       {"unknown body", kDt, 1, [](StateUpdate& u) { u.bodies[0].body = "nope"; },
        Code::kInvalidArgument},
       {"NaN velocity", kDt, 1,
