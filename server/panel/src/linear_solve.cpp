@@ -13,10 +13,11 @@ namespace vortexd::panel::detail {
 
 namespace {
 
-// y = A x over fixed blocks of kRowBlock rows, the blocks shared among the threads: each row is
+// y = A x over fixed blocks of kRowBlock rows (large: short blocks make the column-major
+// product slower than one call), the blocks shared among the threads: each row is
 // computed by one thread with the same kernel whatever the thread count, so the product does not
 // depend on it.
-constexpr Eigen::Index kRowBlock = 64;
+constexpr Eigen::Index kRowBlock = 176;
 
 void multiply(const Eigen::MatrixXd& A, const Eigen::VectorXd& x, Eigen::VectorXd& y,
               int threads) {
