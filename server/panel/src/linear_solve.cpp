@@ -13,24 +13,6 @@ namespace vortexd::panel::detail {
 
 namespace {
 
-// y = A x over fixed blocks of kRowBlock rows (large: short blocks make the column-major
-// product slower than one call), the blocks shared among the threads: each row is
-// computed by one thread with the same kernel whatever the thread count, so the product does not
-// depend on it.
-constexpr Eigen::Index kRowBlock = 176;
-
-void multiply(const Eigen::MatrixXd& A, const Eigen::VectorXd& x, Eigen::VectorXd& y,
-              int threads) {
-  const Eigen::Index n = A.rows();
-  const int blocks = static_cast<int>((n + kRowBlock - 1) / kRowBlock);
-  y.resize(n);
-#pragma omp parallel for schedule(static) if (threads > 1 && blocks > 1) num_threads(threads)
-  for (int b = 0; b < blocks; ++b) {
-    const Eigen::Index r0 = b * kRowBlock, rows = std::min(kRowBlock, n - r0);
-    y.segment(r0, rows).noalias() = A.middleRows(r0, rows) * x;
-  }
-}
-
 struct Iteration {
   int iterations = 0;
   double error = 0.0;  ///< |r| / |b| at the end
@@ -72,11 +54,12 @@ Iteration bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::Ve
     }
     const double beta = (rho / rho_old) * (alpha / w);
     p = r + beta * (p - w * v);
-    y = M.solve(p);
+    M.apply(p, y, threads);
     multiply(A, y, v, threads);
     alpha = rho / r0.dot(v);
     s = r - alpha * v;
-    z = M.solve(s);
+    M.apply(s, z, threads);
+    t.resize(n);
     multiply(A, z, t, threads);
     const double t2 = t.squaredNorm();
     w = t2 > 0 ? t.dot(s) / t2 : 0.0;
@@ -159,7 +142,9 @@ SolveSummary solve_linear(const Context& ctx, const Eigen::MatrixXd& A, const Ei
   } else {
     run_diagonal_bicgstab(ctx, A, rhs, remesh_rhs, guess, out, summary);
   }
-  summary.residual = bnorm > 0 ? (A * mu - rhs).norm() / bnorm : (A * mu).norm();
+  Eigen::VectorXd Amu(A.rows());
+  multiply(A, mu, Amu, ctx.threads);
+  summary.residual = bnorm > 0 ? (Amu - rhs).norm() / bnorm : Amu.norm();
   summary.solve_seconds = seconds_since(t0);
   return summary;
 }

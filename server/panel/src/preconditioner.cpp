@@ -2,9 +2,24 @@
 
 #include <omp.h>
 
+#include <algorithm>
+
 #include "body_cache.h"
 
 namespace vortexd::panel::detail {
+
+void multiply(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& x,
+              Eigen::Ref<Eigen::VectorXd> y, int threads) {
+  // Large blocks: short ones make the column-major product slower than one call.
+  constexpr Eigen::Index kRowBlock = 176;
+  const Eigen::Index n = A.rows();
+  const int blocks = static_cast<int>((n + kRowBlock - 1) / kRowBlock);
+#pragma omp parallel for schedule(static) if (threads > 1 && blocks > 1) num_threads(threads)
+  for (int b = 0; b < blocks; ++b) {
+    const Eigen::Index r0 = b * kRowBlock, rows = std::min(kRowBlock, n - r0);
+    y.segment(r0, rows).noalias() = A.middleRows(r0, rows) * x;
+  }
+}
 
 std::shared_ptr<BlockLU> factorize_block(const Eigen::MatrixXd& D, int threads) {
   auto f = std::make_shared<BlockLU>();
@@ -15,6 +30,7 @@ std::shared_ptr<BlockLU> factorize_block(const Eigen::MatrixXd& D, int threads) 
   const int saved = omp_get_max_threads();
   omp_set_num_threads(threads);
   f->lu = std::make_unique<Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>>>(f->storage);
+  if (D.rows() <= kInverseMaxSize) f->inverse = f->lu->inverse();
   omp_set_num_threads(saved);
   return f;
 }
@@ -36,7 +52,9 @@ std::vector<BlockLUPreconditioner::Block> block_lu_blocks(const Context& ctx) {
       c.rest_lu = factorize_block(rest.D, ctx.threads);
     }
     blocks.push_back({ctx.model.body_begin(b), ctx.model.body_end(b) - ctx.model.body_begin(b),
-                      c.rest ? c.lu->lu.get() : c.rest_lu->lu.get()});
+                      c.rest ? c.lu->lu.get() : c.rest_lu->lu.get(), nullptr});
+    const BlockLU& f = c.rest ? *c.lu : *c.rest_lu;
+    if (f.inverse.size() > 0) blocks.back().inverse = &f.inverse;
   }
   return blocks;
 }

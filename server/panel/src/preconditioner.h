@@ -24,7 +24,22 @@ namespace vortexd::panel::detail {
 struct BlockLU {
   Eigen::MatrixXd storage;
   std::unique_ptr<Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>>> lu;
+  /// The explicit inverse of a block of at most kInverseMaxSize panels (else empty): applied as
+  /// a matrix-vector product on the solver's threads, where the LU's triangular solves are
+  /// sequential. A pure function of the block's size, so results never depend on history.
+  Eigen::MatrixXd inverse;
 };
+
+/// Blocks up to this size also keep their inverse: it costs about 2 n^3 once (20 ms at 512), a
+/// one-off a steady solve of a larger body would feel, and saves the sequential triangular
+/// solves at every iteration.
+constexpr Eigen::Index kInverseMaxSize = 512;
+
+/// y = A x over fixed blocks of rows, the blocks shared among `threads` threads: each row is
+/// computed by one thread with the same kernel whatever the thread count, so the product does
+/// not depend on it.
+void multiply(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& x,
+              Eigen::Ref<Eigen::VectorXd> y, int threads);
 
 /// The LU of D with Eigen's blocked partial-pivoting LU, its GEMMs on `threads` threads.
 std::shared_ptr<BlockLU> factorize_block(const Eigen::MatrixXd& D, int threads);
@@ -36,6 +51,7 @@ class BlockLUPreconditioner {
   struct Block {
     int begin = 0, size = 0;  ///< global panel range of the body
     const Eigen::PartialPivLU<Eigen::Ref<Eigen::MatrixXd>>* lu = nullptr;
+    const Eigen::MatrixXd* inverse = nullptr;  ///< BlockLU::inverse when it has one
   };
   BlockLUPreconditioner() = default;
   template <class M>
@@ -51,6 +67,17 @@ class BlockLUPreconditioner {
     for (const Block& blk : blocks_)
       x.segment(blk.begin, blk.size) = blk.lu->solve(b.segment(blk.begin, blk.size));
     return x;
+  }
+  /// x = M^-1 b: each block by its inverse on `threads` threads (multiply), or by its LU.
+  void apply(const Eigen::VectorXd& b, Eigen::VectorXd& x, int threads) const {
+    x.resize(b.size());
+    for (const Block& blk : blocks_) {
+      if (blk.inverse)
+        multiply(*blk.inverse, b.segment(blk.begin, blk.size), x.segment(blk.begin, blk.size),
+                 threads);
+      else
+        x.segment(blk.begin, blk.size) = blk.lu->solve(b.segment(blk.begin, blk.size));
+    }
   }
   Eigen::ComputationInfo info() const { return Eigen::Success; }
 
