@@ -124,8 +124,11 @@ NOT_RUN = {
     ".ci/run": "CI itself (deploy/test.sh, which runs this test, then the sanitizer stages)",
     "build/release/bin/vortexd-kite": "without flags a 60 s flight: the main job, run by "
                                       "Readme.MainJob through deploy/run.sh with a short --time",
-    "vortexd-kite --time 12": "a 12 s flight (a minute or more) for a timing figure; the same "
-                              "program as the main job, which Readme.MainJob runs",
+    "vortexd-kite --time 60": "the main job's flight for a timing figure (a minute or more); "
+                              "Readme.MainJob runs the same program with a short --time",
+    "tests/bench/bench_flight.py --old-rev 7048c17": "a benchmark: builds an old revision and "
+                                                     "flies both builds 60 s (about 5 min), "
+                                                     "timings only",
     "bash deploy/build.sh && sudo bash deploy/systemd/install.sh":
         "installs a systemd unit and /usr/local/bin/vortexd as root and starts it; "
         "Deploy.SystemdUnit and Deploy.SystemdNotify check the unit and its notify protocol",
