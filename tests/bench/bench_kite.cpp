@@ -18,10 +18,10 @@
 
 #include "vortexd/kite/cosimulation.h"
 #include "vortexd/kite/geometry.h"
-#include "vortexd/tether/cvode.h"
-#include "vortexd/tether/kite.h"
 #include "vortexd/panel/solver.h"
 #include "vortexd/panel/state.h"
+#include "vortexd/tether/cvode.h"
+#include "vortexd/tether/kite.h"
 
 namespace vp = vortexd::panel;
 namespace vk = vortexd::kite;

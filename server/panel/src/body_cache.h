@@ -56,8 +56,8 @@ std::vector<std::vector<int>> gradient_stencils(const Model& model, int b);
 /// components; fitted on `threads` threads (the result does not depend on them).
 std::vector<Gradient> gradient_weights(const std::vector<std::vector<int>>& stencils,
                                        const std::vector<PanelData>& panels,
-                                       const std::vector<Vector3>& l,
-                                       const std::vector<Vector3>& m, int threads);
+                                       const std::vector<Vector3>& l, const std::vector<Vector3>& m,
+                                       int threads);
 /// Builds the cache of body b for the given body-frame nodes (one vector per surface) into c,
 /// keeping c.rest_lu.
 void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector<Vector3>> nodes,

@@ -73,10 +73,9 @@ Iteration bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::Ve
   return out;
 }
 
-void run_block_lu_bicgstab(const Context& ctx, const Eigen::MatrixXd& A,
-                           const Eigen::VectorXd& rhs, const Eigen::VectorXd& remesh_rhs,
-                           const Eigen::VectorXd* guess, LinearSolution* out,
-                           SolveSummary& summary) {
+void run_block_lu_bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::VectorXd& rhs,
+                           const Eigen::VectorXd& remesh_rhs, const Eigen::VectorXd* guess,
+                           LinearSolution* out, SolveSummary& summary) {
   const Eigen::Index n = A.rows();
   BlockLUPreconditioner M;
   M.set_blocks(block_lu_blocks(ctx));
@@ -95,10 +94,9 @@ void run_block_lu_bicgstab(const Context& ctx, const Eigen::MatrixXd& A,
 }
 
 // Eigen's BiCGSTAB with its diagonal preconditioner (options.solver.preconditioner = kDiagonal).
-void run_diagonal_bicgstab(const Context& ctx, const Eigen::MatrixXd& A,
-                           const Eigen::VectorXd& rhs, const Eigen::VectorXd& remesh_rhs,
-                           const Eigen::VectorXd* guess, LinearSolution* out,
-                           SolveSummary& summary) {
+void run_diagonal_bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::VectorXd& rhs,
+                           const Eigen::VectorXd& remesh_rhs, const Eigen::VectorXd* guess,
+                           LinearSolution* out, SolveSummary& summary) {
   const Eigen::Index n = A.rows();
   Eigen::BiCGSTAB<Eigen::MatrixXd> solver;
   Eigen::VectorXd& mu = out->mu;

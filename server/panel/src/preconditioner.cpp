@@ -8,8 +8,9 @@
 
 namespace vortexd::panel::detail {
 
-void multiply(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& x,
-              Eigen::Ref<Eigen::VectorXd> y, int threads) {
+void multiply(const Eigen::Ref<const Eigen::MatrixXd>& A,
+              const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::VectorXd> y,
+              int threads) {
   // Large blocks: short ones make the column-major product slower than one call.
   constexpr Eigen::Index kRowBlock = 176;
   const Eigen::Index n = A.rows();

@@ -38,8 +38,9 @@ constexpr Eigen::Index kInverseMaxSize = 512;
 /// y = A x over fixed blocks of rows, the blocks shared among `threads` threads: each row is
 /// computed by one thread with the same kernel whatever the thread count, so the product does
 /// not depend on it.
-void multiply(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& x,
-              Eigen::Ref<Eigen::VectorXd> y, int threads);
+void multiply(const Eigen::Ref<const Eigen::MatrixXd>& A,
+              const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::VectorXd> y,
+              int threads);
 
 /// The LU of D with Eigen's blocked partial-pivoting LU, its GEMMs on `threads` threads.
 std::shared_ptr<BlockLU> factorize_block(const Eigen::MatrixXd& D, int threads);
@@ -75,8 +76,7 @@ class BlockLUPreconditioner {
       if (blk.inverse)
         multiply(*blk.inverse, b.segment(blk.begin, blk.size), x.segment(blk.begin, blk.size),
                  threads);
-      else
-        x.segment(blk.begin, blk.size) = blk.lu->solve(b.segment(blk.begin, blk.size));
+      else x.segment(blk.begin, blk.size) = blk.lu->solve(b.segment(blk.begin, blk.size));
     }
   }
   Eigen::ComputationInfo info() const { return Eigen::Success; }
