@@ -60,6 +60,15 @@ void wake_velocities(const Context& ctx, const World& world, const WakePanels& w
 // *system.
 constexpr int kChunk = 32;
 
+// f(i0, i1) for every chunk [i0, i1) of kChunk of the n collocation points, the chunks shared
+// among the threads; each chunk is one call, so its results do not depend on the thread count.
+template <class F>
+void for_each_chunk(int n, int threads, const F& f) {
+  const int chunks = (n + kChunk - 1) / kChunk;
+#pragma omp parallel for schedule(dynamic, 1) if (threads > 1) num_threads(threads)
+  for (int c = 0; c < chunks; ++c) f(c * kChunk, std::min(n, c * kChunk + kChunk));
+}
+
 Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const WakePanels& wake,
                                const Eigen::VectorXd& sigma, Eigen::MatrixXd& A,
                                Eigen::MatrixXd& kutta_col, System& system) {
@@ -68,10 +77,7 @@ Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const Wak
   const int nb = static_cast<int>(ctx.model.bodies().size());
   Eigen::VectorXd wake_rhs = Eigen::VectorXd::Zero(n);
   const PointSet points = PointSet::centroids(world.panels);
-  const int chunks = (n + kChunk - 1) / kChunk;
-#pragma omp parallel for schedule(dynamic, 1) if (ctx.threads > 1) num_threads(ctx.threads)
-  for (int c = 0; c < chunks; ++c) {
-    const int i0 = c * kChunk, i1 = std::min(n, i0 + kChunk);
+  for_each_chunk(n, ctx.threads, [&](int i0, int i1) {
     std::array<double, kChunk> r{}, s{}, d{};
     for (int b = 0; b < nb; ++b) {
       const int j0 = ctx.model.body_begin(b), j1 = ctx.model.body_end(b);
@@ -95,7 +101,7 @@ Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const Wak
       }
     }
     for (int i = i0; i < i1; ++i) wake_rhs[i] = r[i - i0];
-  }
+  });
   wake_velocities(ctx, world, wake, system);
   return wake_rhs;
 }
@@ -144,10 +150,7 @@ Eigen::VectorXd remesh_rhs(const Context& ctx, const World& world, const WakeCha
   const int n = ctx.model.panel_count();
   Eigen::VectorXd out = Eigen::VectorXd::Zero(n);
   const PointSet points = PointSet::centroids(world.panels);
-  const int chunks = (n + kChunk - 1) / kChunk;
-#pragma omp parallel for schedule(dynamic, 1) if (ctx.threads > 1) num_threads(ctx.threads)
-  for (int c = 0; c < chunks; ++c) {
-    const int i0 = c * kChunk, i1 = std::min(n, i0 + kChunk);
+  for_each_chunk(n, ctx.threads, [&](int i0, int i1) {
     std::array<double, kChunk> r{}, d{};
     for (std::size_t k = 0; k < remesh.removed.size(); ++k) {
       panel_potentials(remesh.removed[k], points, i0, i1, ffr, nullptr, d.data());
@@ -158,7 +161,7 @@ Eigen::VectorXd remesh_rhs(const Context& ctx, const World& world, const WakeCha
       for (int i = i0; i < i1; ++i) r[i - i0] -= remesh.added_strength[k] * d[i - i0];
     }
     for (int i = i0; i < i1; ++i) out[i] = r[i - i0];
-  }
+  });
   return out;
 }
 
