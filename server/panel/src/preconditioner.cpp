@@ -11,13 +11,15 @@ namespace vortexd::panel::detail {
 void multiply(const Eigen::Ref<const Eigen::MatrixXd>& A,
               const Eigen::Ref<const Eigen::VectorXd>& x, Eigen::Ref<Eigen::VectorXd> y,
               int threads) {
-  // Large blocks: short ones make the column-major product slower than one call.
-  constexpr Eigen::Index kRowBlock = 176;
+  // Two halves up to 4096 rows, then blocks of 2048: a function of n alone (so the bits do not
+  // depend on the thread count), and long blocks, which the column-major product needs to run
+  // as fast as one call (blocks of 176 rows cost the 1312-panel wing 20% on one thread).
   const Eigen::Index n = A.rows();
-  const int blocks = static_cast<int>((n + kRowBlock - 1) / kRowBlock);
+  const Eigen::Index row_block = n <= 4096 ? std::max<Eigen::Index>(1, (n + 1) / 2) : 2048;
+  const int blocks = static_cast<int>((n + row_block - 1) / row_block);
 #pragma omp parallel for schedule(static) if (threads > 1 && blocks > 1) num_threads(threads)
   for (int b = 0; b < blocks; ++b) {
-    const Eigen::Index r0 = b * kRowBlock, rows = std::min(kRowBlock, n - r0);
+    const Eigen::Index r0 = b * row_block, rows = std::min(row_block, n - r0);
     y.segment(r0, rows).noalias() = A.middleRows(r0, rows) * x;
   }
 }
