@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "preconditioner.h"
 #include "vortexd/panel/format.h"
@@ -12,6 +13,11 @@
 namespace vortexd::panel::detail {
 
 namespace {
+
+std::string not_converged(Eigen::Index iterations, double error) {
+  return "BiCGSTAB did not converge in " + format_number(iterations) +
+         " iterations (estimated error " + format_number(error) + ")";
+}
 
 struct Iteration {
   int iterations = 0;
@@ -84,9 +90,7 @@ void run_block_lu_bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const E
   const Iteration it = bicgstab(ctx, A, rhs, M, mu);
   summary.iterations = it.iterations;
   summary.converged = it.converged;
-  if (!summary.converged)
-    summary.message = "BiCGSTAB did not converge in " + format_number(it.iterations) +
-                      " iterations (estimated error " + format_number(it.error) + ")";
+  if (!summary.converged) summary.message = not_converged(it.iterations, it.error);
   if (remesh_rhs.size() && remesh_rhs.norm() > 0) {
     out->correction = Eigen::VectorXd::Zero(n);
     if (!bicgstab(ctx, A, remesh_rhs, M, out->correction).converged) out->correction.setZero(n);
@@ -110,8 +114,7 @@ void run_diagonal_bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const E
   summary.iterations = static_cast<int>(solver.iterations());
   summary.converged = solver.info() == Eigen::Success && mu.allFinite();
   if (!summary.converged) {
-    summary.message = "BiCGSTAB did not converge in " + format_number(solver.iterations()) +
-                      " iterations (estimated error " + format_number(solver.error()) + ")";
+    summary.message = not_converged(solver.iterations(), solver.error());
   }
   if (remesh_rhs.size() && remesh_rhs.norm() > 0) {
     out->correction = solver.solve(remesh_rhs);

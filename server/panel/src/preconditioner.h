@@ -45,8 +45,8 @@ void multiply(const Eigen::Ref<const Eigen::MatrixXd>& A,
 /// The LU of D with Eigen's blocked partial-pivoting LU, its GEMMs on `threads` threads.
 std::shared_ptr<BlockLU> factorize_block(const Eigen::MatrixXd& D, int threads);
 
-/// Preconditioner for Eigen::BiCGSTAB: solves each body's block with its LU; the matrix given to
-/// compute() is not read (the blocks are set beforehand).
+/// The block-Jacobi preconditioner of the BiCGSTAB of linear_solve.cpp: each body's block by its
+/// inverse or its LU (set_blocks, then apply).
 class BlockLUPreconditioner {
  public:
   struct Block {
@@ -55,20 +55,7 @@ class BlockLUPreconditioner {
     const Eigen::MatrixXd* inverse = nullptr;  ///< BlockLU::inverse when it has one
   };
   BlockLUPreconditioner() = default;
-  template <class M>
-  BlockLUPreconditioner& analyzePattern(const M&) { return *this; }
-  template <class M>
-  BlockLUPreconditioner& factorize(const M&) { return *this; }
-  template <class M>
-  BlockLUPreconditioner& compute(const M&) { return *this; }
   void set_blocks(std::vector<Block> blocks) { blocks_ = std::move(blocks); }
-  template <class Rhs>
-  Eigen::VectorXd solve(const Eigen::MatrixBase<Rhs>& b) const {
-    Eigen::VectorXd x(b.size());
-    for (const Block& blk : blocks_)
-      x.segment(blk.begin, blk.size) = blk.lu->solve(b.segment(blk.begin, blk.size));
-    return x;
-  }
   /// x = M^-1 b: each block by its inverse on `threads` threads (multiply), or by its LU.
   void apply(const Eigen::VectorXd& b, Eigen::VectorXd& x, int threads) const {
     x.resize(b.size());
@@ -79,7 +66,6 @@ class BlockLUPreconditioner {
       else x.segment(blk.begin, blk.size) = blk.lu->solve(b.segment(blk.begin, blk.size));
     }
   }
-  Eigen::ComputationInfo info() const { return Eigen::Success; }
 
  private:
   std::vector<Block> blocks_;
