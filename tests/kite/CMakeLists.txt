@@ -3,6 +3,10 @@ if(TARGET vortexd_kite)
   add_executable(test_kite_summary test_kite_summary.cpp)
   target_link_libraries(test_kite_summary PRIVATE vortexd::kite GTest::gtest_main)
   gtest_discover_tests(test_kite_summary DISCOVERY_TIMEOUT 60)
+  # The parked start (steady panel solves and the tether's statics in process).
+  add_executable(test_parked_equilibrium test_parked_equilibrium.cpp)
+  target_link_libraries(test_parked_equilibrium PRIVATE vortexd::kite GTest::gtest_main)
+  gtest_discover_tests(test_parked_equilibrium DISCOVERY_TIMEOUT 60)
 endif()
 # The kite co-simulation (client/kite) against the real daemon over localhost.
 if(TARGET vortexd AND TARGET vortexd_kite)

@@ -419,3 +419,70 @@ TEST(TetherSanity, StaticStretchWithExactSwitch) {
   ode.reset(0.0, tether.straight_state(Eigen::Vector3d(1, 0, 0), kL));
   EXPECT_NEAR(tether.position(ode.advance(4.0), 10).x() - kL, dL, 1e-3 * dL);
 }
+
+// (f) Statics under drag. The kite's line (6 kg on the top node, 6 m/s wind, drag on) under
+// loads near the first one of the parked start, (190, 0, 753) N (the force on the kite at 60 deg
+// with the line straight), and near the parked kite's, (32, 0, 397) N, each from the same
+// straight guess at 60 deg. The static equilibrium is a smooth function of the load: every one
+// must settle (residual below the tolerance) and neighbouring loads give neighbouring lines.
+TEST(TetherStatics, EveryNearbyLoadSettlesAndTheLineIsSmoothInTheLoad) {
+  auto p = kite_params(10);
+  p.end_mass = 6.0;
+  Tether tether(p);
+  const Eigen::VectorXd guess =
+      tether.straight_state({std::cos(kPi / 3), 0, std::sin(kPi / 3)}, kL);
+  for (const Eigen::Vector3d& F0 :
+       {Eigen::Vector3d(189.654418, 0.0, 752.857909), Eigen::Vector3d(31.9330754, 0.0, 397.159963)}) {
+    tether.set_external_force(F0);
+    const Eigen::VectorXd y0 = tether.static_equilibrium(guess);
+    int failed = 0;
+    for (int k = 1; k <= 40; ++k) {
+      const Eigen::Vector3d delta = F0 * 1e-9 * k + Eigen::Vector3d(0, 1e-6 * std::sin(k), 0);
+      tether.set_external_force(F0 + delta);
+      Eigen::VectorXd y;
+      try {
+        y = tether.static_equilibrium(guess);
+      } catch (const std::runtime_error&) {
+        ++failed;
+        continue;
+      }
+      EXPECT_LT(tether.nodal_forces(y).cwiseAbs().maxCoeff(), 1e-7) << "load " << k;
+      // |dr| <~ |delta| L / T for the swing, far less for the stretch.
+      EXPECT_LT((tether.positions(y) - tether.positions(y0)).cwiseAbs().maxCoeff(),
+                10 * delta.norm() * kL / F0.norm())
+          << "load " << k;
+    }
+    EXPECT_EQ(failed, 0) << "of 40 loads near " << F0.transpose();
+  }
+}
+
+// The tensioned solution does not depend on the guess, in any direction of the load, with the
+// wind across the line as well as along it. Newton alone, from a straight untensioned guess (no
+// transverse stiffness), crawled and gave up on some of these: the parked start met such loads
+// (a sideways force of 100 N) and CI machines differed in where it failed. A load that leaves
+// the top segment without tension (the kite's weight held up exactly, drag off) still finds a
+// rest state (the Newton fallback).
+TEST(TetherStatics, TensionedLineIsIndependentOfTheGuessAndSlackTopFallsBackToNewton) {
+  auto p = kite_params(10);
+  p.end_mass = 6.0;
+  p.wind = Eigen::Vector3d(6.0, 3.0, 0.0);
+  Tether tether(p);
+  const Eigen::VectorXd up = tether.straight_state({0.3, 0.1, 1.0}, kL);
+  const Eigen::VectorXd across = tether.straight_state({1.0, -0.5, 0.2}, 0.99 * kL);
+  for (const Eigen::Vector3d& F : {Eigen::Vector3d(30, 0, 400), Eigen::Vector3d(-200, 50, 20),
+                                  Eigen::Vector3d(0, 1500, 300), Eigen::Vector3d(5, 0, 70),
+                                  Eigen::Vector3d(169, 112, 535)}) {
+    tether.set_external_force(F);
+    const Eigen::VectorXd a = tether.static_equilibrium(up);
+    const Eigen::VectorXd b = tether.static_equilibrium(across);
+    EXPECT_LT(tether.nodal_forces(a).cwiseAbs().maxCoeff(), 1e-7);
+    EXPECT_LT((tether.positions(a) - tether.positions(b)).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_GT(tether.tensions(a).minCoeff(), 1.0);
+  }
+  p.enable_drag = false;
+  Tether still(p);
+  still.set_external_force({0, 0, still.node_mass(10) * kG});
+  const Eigen::VectorXd y = still.static_equilibrium(still.straight_state({0, 0, -1}, kL));
+  EXPECT_LT(still.nodal_forces(y).cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_LT(still.tensions(y)[9], 0.1);  // the top segment carries (almost) nothing
+}

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 namespace vortexd::tether {
 
@@ -220,12 +221,8 @@ Eigen::Matrix3Xd Tether::velocities(const Eigen::VectorXd& y) const {
   return Eigen::Map<const Eigen::Matrix3Xd>(y.data() + 3 * p_.segments, 3, p_.segments);
 }
 
-Eigen::VectorXd Tether::static_equilibrium(const Eigen::VectorXd& guess, StaticOptions o) const {
+bool Tether::newton_equilibrium(Eigen::VectorXd& y, StaticOptions o, double& largest) const {
   const int N = p_.segments, n = 3 * N;
-  if (guess.size() != state_size())
-    throw std::invalid_argument("Tether::static_equilibrium: wrong state size");
-  Eigen::VectorXd y = guess;
-  y.tail(n).setZero();
   auto residual = [&](const Eigen::VectorXd& state) -> Eigen::VectorXd {
     const Eigen::Matrix3Xd F = nodal_forces(state);
     return Eigen::Map<const Eigen::VectorXd>(F.data(), n);
@@ -252,7 +249,7 @@ Eigen::VectorXd Tether::static_equilibrium(const Eigen::VectorXd& guess, StaticO
   Eigen::VectorXd f = residual(y);
   Eigen::MatrixXd J(n, n);
   for (int it = 0; it < o.max_iterations; ++it) {
-    if (f.lpNorm<Eigen::Infinity>() < o.force_tolerance) return y;
+    if (f.lpNorm<Eigen::Infinity>() < o.force_tolerance) return true;
     // Jacobian of the tension forces, analytic: d(T t)/dd = T' t t^T + (T / l) (I - t t^T).
     J.setZero();
     for (int j = 1; j <= N; ++j) {
@@ -300,11 +297,69 @@ Eigen::VectorXd Tether::static_equilibrium(const Eigen::VectorXd& guess, StaticO
     }
     y = y_new;
     f = f_new;
-    if (alpha == 1.0 && step.lpNorm<Eigen::Infinity>() < o.step_tolerance) return y;
+    if (alpha == 1.0 && step.lpNorm<Eigen::Infinity>() < o.step_tolerance) return true;
   }
+  largest = f.lpNorm<Eigen::Infinity>();
+  return false;
+}
+
+bool Tether::determinate_equilibrium(Eigen::VectorXd& y) const {
+  const int N = p_.segments;
+  const double eps = p_.tension_smoothing;
+  // S_j = T_j t_j, the tension vector of segment j (t_j from node j-1 to node j). Node j's
+  // balance: S_j = S_{j+1} + (D_j + D_{j+1}) / 2 + W_j (+ F_ext at j = N), D_j the drag of
+  // segment j (a function of t_j and l_j), W_j the node's weight.
+  std::vector<Eigen::Vector3d> t(N + 1);
+  std::vector<double> l(N + 1);
+  Eigen::Vector3d above = f_ext_;  // S_{j+1} + D_{j+1} / 2 (+ F_ext)
+  for (int j = N; j >= 1; --j) {
+    Eigen::Vector3d base = above;
+    if (p_.enable_gravity) base.z() -= node_mass(j) * p_.g;
+    Eigen::Vector3d S = base, drag = Eigen::Vector3d::Zero();
+    bool settled = false;
+    for (int it = 0; it < 100 && !settled; ++it) {
+      const double T = S.norm();
+      // Invert T = smax(k e): k e = T - eps^2 / (4 T).
+      if (!(T > 0) || !std::isfinite(T)) return false;
+      const double x = eps == 0.0 ? T : T - eps * eps / (4.0 * T);
+      l[j] = l0_ + x / k_;
+      if (!(l[j] > 1e-12 * l0_)) return false;
+      t[j] = S / T;
+      drag.setZero();
+      if (p_.enable_drag) {
+        const Eigen::Vector3d v_n = p_.wind - p_.wind.dot(t[j]) * t[j];
+        drag = 0.5 * p_.air_density * p_.drag_coefficient * p_.line_diameter * l[j] *
+               v_n.norm() * v_n;
+      }
+      const Eigen::Vector3d S_new = base + 0.5 * drag;
+      settled = (S_new - S).norm() <= 1e-14 * T;
+      S = S_new;
+    }
+    if (!settled) return false;
+    above = S + 0.5 * drag;
+  }
+  Eigen::Vector3d r = p_.anchor;
+  for (int j = 1; j <= N; ++j) {
+    r += l[j] * t[j];
+    y.segment<3>(position_offset(j)) = r;
+  }
+  return true;
+}
+
+Eigen::VectorXd Tether::static_equilibrium(const Eigen::VectorXd& guess, StaticOptions o) const {
+  if (guess.size() != state_size())
+    throw std::invalid_argument("Tether::static_equilibrium: wrong state size");
+  const int n = 3 * p_.segments;
+  double residual = 0.0;
+  Eigen::VectorXd y = guess;
+  y.tail(n).setZero();
+  if (determinate_equilibrium(y) && newton_equilibrium(y, o, residual)) return y;
+  y = guess;
+  y.tail(n).setZero();
+  if (newton_equilibrium(y, o, residual)) return y;
   std::ostringstream os;
-  os << "Tether::static_equilibrium: no convergence (largest residual force "
-     << f.lpNorm<Eigen::Infinity>() << " N)";
+  os << "Tether::static_equilibrium: no convergence (largest residual force " << residual
+     << " N)";
   throw std::runtime_error(os.str());
 }
 

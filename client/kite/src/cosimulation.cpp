@@ -2,10 +2,12 @@
 #include "vortexd/kite/cosimulation.h"
 
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <sstream>
 #include <stdexcept>
 #include <utility>
 #include <vector>
@@ -111,21 +113,64 @@ Cosimulation::Equilibrium Cosimulation::parked_equilibrium(const CosimOptions& o
   panel::Workspace workspace = solver.make_workspace();
   const tether::Tether& line = sys.tether();
 
-  Equilibrium eq;
-  eq.state = sys.straight_state(o.initial_elevation_deg * kDeg, o.initial_azimuth_deg * kDeg,
-                                line.params().length, o.initial_yaw_deg * kDeg);
+  // The kite at rest hanging on the line under the aerodynamic force F: the node sees F, the
+  // parasitic drag (at rest the wind's alone) and (inside the tether model) gravity.
+  const Eigen::VectorXd start = sys.straight_state(
+      o.initial_elevation_deg * kDeg, o.initial_azimuth_deg * kDeg, line.params().length,
+      o.initial_yaw_deg * kDeg);
+  const Eigen::Vector3d drag = sys.parasitic_drag(start);
   const int n = line.state_size();
-  for (eq.iterations = 1; eq.iterations <= 40; ++eq.iterations) {
-    eq.aero_force = parked_force(solver, workspace, sys, eq.state, o.density);
-    // The kite at rest: the node sees the aerodynamic force, the parasitic drag and (inside the
-    // tether model) gravity on the node mass.
-    tether::Tether t(line.params());
-    t.set_external_force(eq.aero_force + sys.parasitic_drag(eq.state));
-    const Eigen::VectorXd before = eq.state.head(n);
-    eq.state.head(n) = t.static_equilibrium(before);
-    const double moved = (eq.state.head(n) - before).cwiseAbs().maxCoeff();
-    if (moved < 1e-6) break;
+  tether::Tether t(line.params());
+  auto hang = [&](const Eigen::Vector3d& F) {
+    Eigen::VectorXd y = start;
+    t.set_external_force(F + drag);
+    y.head(n) = t.static_equilibrium(start.head(n));
+    return y;
+  };
+  auto force_at = [&](const Eigen::Vector3d& F) {
+    return parked_force(solver, workspace, sys, hang(F), o.density);
+  };
+  // Solve G(F) = F, G(F) the force on the kite hanging under F, by Newton's method on
+  // R(F) = G(F) - F with a difference-quotient Jacobian. The plain iteration F <- G(F) is no
+  // good: its lateral mode grows about five-fold per pass (a sideways force swings the kite
+  // over, which answers with a larger opposite one), and only a start that is symmetric to the
+  // last bit keeps it down.
+  Equilibrium eq;
+  // From the force on the kite at the initial elevation, azimuth and yaw (the line straight):
+  // the iteration picks the equilibrium near there (G has others, e.g. the kite hanging below
+  // the anchor).
+  Eigen::Vector3d F = parked_force(solver, workspace, sys, start, o.density);
+  Eigen::Vector3d G = force_at(F);
+  const double tolerance = 1e-9 * std::max(1.0, F.norm());
+  for (eq.iterations = 1;; ++eq.iterations) {
+    const Eigen::Vector3d R = G - F;
+    if (R.lpNorm<Eigen::Infinity>() <= tolerance) break;
+    if (eq.iterations > 30) {
+      std::ostringstream os;
+      os << "parked_equilibrium: no convergence (force residual " << R.norm() << " N)";
+      throw std::runtime_error(os.str());
+    }
+    Eigen::Matrix3d J;  // dR/dF
+    const double h = 1e-4 * std::max(1.0, F.norm());
+    for (int i = 0; i < 3; ++i) {
+      Eigen::Vector3d Fp = F;
+      Fp[i] += h;
+      J.col(i) = (force_at(Fp) - Fp - R) / h;
+    }
+    const Eigen::Vector3d step = -J.partialPivLu().solve(R);
+    // Halve a step that does not reduce the residual (far from the solution).
+    double alpha = 1.0;
+    Eigen::Vector3d F_new = F + step, G_new = force_at(F_new);
+    while ((G_new - F_new).norm() >= R.norm() && alpha > 1e-3) {
+      alpha *= 0.5;
+      F_new = F + alpha * step;
+      G_new = force_at(F_new);
+    }
+    F = F_new;
+    G = G_new;
   }
+  eq.state = hang(F);
+  eq.aero_force = G;
   return eq;
 }
 

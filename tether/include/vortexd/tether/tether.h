@@ -133,10 +133,16 @@ class Tether {
     double force_tolerance = 1e-7;  // [N], on the largest residual force
   };
   // Static equilibrium at zero velocity (gravity, F_ext and the drag of the wind on a line at
-  // rest, as configured), by a damped Newton iteration on the nodal forces with a
-  // analytic tension Jacobian (difference quotients for the drag),
-  // from the positions of `guess`. Returns the state (zero
-  // velocities). Throws std::runtime_error if it does not converge.
+  // rest, as configured). Returns the state (zero velocities).
+  // - A line whose segments all carry tension is statically determinate: segment N balances
+  //   node N's loads, segment N-1 node N-1's loads and segment N, and so on down to the
+  //   anchor, each direction and length following from its tension vector (the drag, which
+  //   depends on the direction, by a fixed point per segment). That solution is taken first;
+  //   `guess` plays no part in it, and Newton (below) only polishes it.
+  // - Where that fails (a segment without tension: a slack line has a continuum of rest
+  //   states), a damped Newton iteration on the nodal forces from the positions of `guess`,
+  //   with the analytic tension Jacobian (difference quotients for the drag).
+  // Throws std::runtime_error if neither converges.
   Eigen::VectorXd static_equilibrium(const Eigen::VectorXd& guess, StaticOptions o) const;
   Eigen::VectorXd static_equilibrium(const Eigen::VectorXd& guess) const {
     return static_equilibrium(guess, StaticOptions{});
@@ -149,6 +155,11 @@ class Tether {
     Eigen::Vector3d drag;  // total drag force of the segment (half to each end)
   };
   Segment segment(const Eigen::VectorXd& y, int j) const;
+  // The statically determinate solution of static_equilibrium (positions in y.head(3N)), or
+  // false where a segment's tension vanishes or its fixed point does not settle.
+  bool determinate_equilibrium(Eigen::VectorXd& y) const;
+  // Damped Newton on the nodal forces from y (static_equilibrium's fallback and polish).
+  bool newton_equilibrium(Eigen::VectorXd& y, StaticOptions o, double& largest) const;
 
   TetherParams p_;
   double l0_, k_, c_;

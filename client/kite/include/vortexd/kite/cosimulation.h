@@ -43,13 +43,15 @@
 // Start: the kite at rest at the initial elevation/azimuth/yaw, the tether straight; or, with
 // start_at_equilibrium, the parked static equilibrium: steady panel solves in process
 // (vortexd_panel, no wake history) for the force, Tether::static_equilibrium for the line,
-// iterated until the top segment's direction and the force agree. During hold_time seconds
+// solved for the force F that the kite hanging under F feels (Newton's method on the three
+// components, difference-quotient Jacobian, from the force at the initial elevation; it throws
+// std::runtime_error if that does not converge). During hold_time seconds
 // the kite is held still (the ODE is not integrated) while the session's wake develops, so the
 // released kite does not first see the impulsive-start loss of lift.
 //
 // Parked start: why a panel::Solver in process, beside the session. The equilibrium needs the
 // steady force (Solver::solve_steady: a flat fixed wake of wake.steady_length spans along the
-// relative wind) at up to 40 attitudes, each without touching the session's state; the daemon's
+// relative wind) at some 20 attitudes, each without touching the session's state; the daemon's
 // RPCs have no steady solve. Step is unsteady: its answer at rest depends on the wake shed so far,
 // at most wake_max_rows rows (20 m) where the steady wake is 200 spans long, so Step calls (each
 // rolled back) would give another force, hence another start and another flight. It is used for
@@ -188,7 +190,7 @@ class Cosimulation {
   struct Equilibrium {
     Eigen::VectorXd state;
     Eigen::Vector3d aero_force;  ///< steady pressure force, W
-    int iterations = 0;
+    int iterations = 0;          ///< Newton iterations on the force
   };
   static Equilibrium parked_equilibrium(const CosimOptions& options, const KiteMesh& mesh,
                                         const tether::KiteSystem& system);
