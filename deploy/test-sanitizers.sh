@@ -19,13 +19,14 @@ stages="${SANITIZERS:-asan tsan fuzz}"
 #   Unsteady.TinyStepsDoNotDegenerateTheWake (110 s): long time-marching runs of the engine code
 #   that Unsteady.MixedStepSizes*, Invariance.* and the service tests run under ASan too;
 # - KiteCosim.ParkedKiteMatchesTheForceBalance, .OppositeSteeringMirrorsTheTrajectory,
-#   .HalvingTheLargestStepChangesMeansByLessThanTwoPercent (258 s, 207 s, 245 s): the same
+#   .HalvingTheLargestStepChangesMeansByLessThanAQuarterPercent (258 s, 207 s, 245 s) and
+#   .RejectedStepsDoNotFallToH0AndTheRawLoadsStayBounded (a 14 s flight): the same
 #   client/kite, tether and session code paths as KiteCosim.ForcedRejectionsGiveTheSameTrajectory-
 #   BitForBit (kept, with KiteGeometry.*, KiteSystem.*, KiteController.*, KiteProgram.*);
 # - Deploy.Dockerfile: checks that the image's runtime packages cover the shipped (GCC, libgomp)
 #   binaries' shared libraries; the clang binaries here link libomp5 instead.
 # Run them too with: ASAN_EXCLUDE='^Deploy\.Dockerfile$' bash deploy/test-sanitizers.sh
-ASAN_EXCLUDE="${ASAN_EXCLUDE:-^Unsteady\.(ImpulsiveStart|TinySteps)|^KiteCosim\.(ParkedKiteMatchesTheForceBalance|OppositeSteeringMirrorsTheTrajectory|HalvingTheLargestStepChangesMeansByLessThanTwoPercent)\$|^Deploy\.Dockerfile\$}"
+ASAN_EXCLUDE="${ASAN_EXCLUDE:-^Unsteady\.(ImpulsiveStart|TinySteps)|^KiteCosim\.(ParkedKiteMatchesTheForceBalance|OppositeSteeringMirrorsTheTrajectory|HalvingTheLargestStepChangesMeansByLessThanAQuarterPercent|RejectedStepsDoNotFallToH0AndTheRawLoadsStayBounded)\$|^Deploy\.Dockerfile\$}"
 supp="$PWD/tests/sanitizers"
 t0=$(date +%s)
 # Wall time and the CPU time (user + sys) of everything run so far: on a loaded machine the wall

@@ -104,6 +104,11 @@ void add_steering_flags(CLI::App& app, Flags& f) {
       ->capture_default_str();
   app.add_flag("--steering-rate", o.steering_rate,
                "hand the session the steering rate too (deformation velocity; see cosimulation.h)");
+  app.add_flag("!--no-load-extrapolation", o.load_extrapolation,
+               "hold the session's load constant over a step, not as a ramp (see cosimulation.h)");
+  app.add_flag("!--aero-before-ode", o.ode_before_aero,
+               "the order before ode_before_aero: the session steps to t + h with the kite's state "
+               "at t, then the ODE (see cosimulation.h)");
   app.add_option("--heading-gain", o.gains.heading_gain, "K_chi, 1/s")->capture_default_str();
   app.add_option("--max-yaw-rate", o.gains.max_yaw_rate, "r_max, rad/s")->capture_default_str();
   app.add_option("--yaw-rate-per-u", o.gains.yaw_rate_per_u, "G, rad/s per unit u")

@@ -155,10 +155,12 @@ TEST_F(KiteCosim, ParkedKiteMatchesTheForceBalance) {
               100 * (s.tension_kite - tension_balance) / tension_balance, beta_top / kDeg,
               beta_node / kDeg, 100 * (beta_top - beta_node) / beta_node, s.velocity.norm());
   EXPECT_LT(s.velocity.norm(), 0.1);  // settled (0.06 m/s)
-  // Measured: -1.073%, -0.148%, -0.051%.
+  // Measured: -1.058%, -0.224%, -0.036% (the order before ode_before_aero: -1.073%, -0.148%,
+  // -0.051%). The kite still moves at 0.06 m/s: its force carries the added-mass reaction
+  // (B_zz ~ 50 kg) to that slow swing, which the static balance leaves out.
   EXPECT_LT(s.elevation, beta_balance);  // the sag lowers the kite
   EXPECT_NEAR(s.elevation, beta_balance, 0.012 * beta_balance);
-  EXPECT_NEAR(s.tension_kite, tension_balance, 0.002 * tension_balance);
+  EXPECT_NEAR(s.tension_kite, tension_balance, 0.003 * tension_balance);
   EXPECT_NEAR(beta_top, beta_node, 0.001 * beta_node);
   EXPECT_GT(s.elevation, 65.0 * kDeg + 0.05);  // it did move to the balance (about 77 deg)
   EXPECT_LT(std::abs(s.position.y()), 1e-8);   // symmetric (measured 2e-10 m)
@@ -196,8 +198,8 @@ TEST_F(KiteCosim, OppositeSteeringMirrorsTheTrajectory) {
   EXPECT_LT(tension, 5e-6);
 }
 
-// Halving h1 changes the mean tension and speed by less than 0.25 % (README: 0.13 % and
-// 0.17 %).
+// Halving h1 changes the mean tension and speed by less than 0.25 % (README: 0.04 % and
+// 0.19 %).
 TEST_F(KiteCosim, HalvingTheLargestStepChangesMeansByLessThanAQuarterPercent) {
   vk::CosimOptions o = test_options();
   o.steering = vk::Steering::kConstant;
@@ -212,9 +214,33 @@ TEST_F(KiteCosim, HalvingTheLargestStepChangesMeansByLessThanAQuarterPercent) {
   std::printf("h1 5e-3 / 2.5e-3: mean tension %.2f / %.2f N (%.3f%%), mean speed %.4f / %.4f m/s (%.3f%%)\n",
               ta, tb, 100 * (tb - ta) / ta, va, vb, 100 * (vb - va) / va);
   EXPECT_GT(va, 3.0);  // it flies
-  // Measured: -0.132 %, -0.170 %.
+  // Measured: -0.042 %, -0.189 % (the order before ode_before_aero: -0.132 %, -0.170 %).
   EXPECT_LT(std::abs(tb - ta) / ta, 0.0025);
   EXPECT_LT(std::abs(vb - va) / va, 0.0025);
+}
+
+// The session's clock and its kinematics agree (cosimulation.h, "Coupling order"): a rejected
+// step's halved retries hand the session proportionally smaller motions, so no step goes down
+// to h0, and the session's raw pressure force stays of the flight's size. The order before
+// forced 38 steps to h0 in the first 20 s of this flight (raw forces up to 2e6 N there).
+TEST_F(KiteCosim, RejectedStepsDoNotFallToH0AndTheRawLoadsStayBounded) {
+  vk::CosimOptions o = test_options();
+  o.steering = vk::Steering::kPath;
+  vortexd::client::Client client(client_options(*daemon_));
+  vk::Cosimulation sim(client, o);
+  double largest = 0.0;
+  long forced = 0;
+  sim.run_until(14.0, [&](const vk::Sample& s) {
+    largest = std::max(largest, s.aero_force.norm());
+    if (s.t > 1e-3 && s.h <= o.master.h0 && s.rejections > 0) ++forced;
+  });
+  const auto& stats = sim.master().stats();
+  std::printf("14 s flight: %ld accepted, %ld rejected, %ld forced at h0, largest raw force %.0f N\n",
+              stats.accepted, stats.rejected, stats.forced_at_h0, largest);
+  EXPECT_EQ(stats.forced_at_h0, 0);
+  EXPECT_EQ(forced, 0);
+  EXPECT_LT(largest, 2e4);  // the flight's forces are 2-7 kN
+  EXPECT_GT(stats.rejected, 0);  // the linearity test did reject steps: the halvings happened
 }
 
 // A run in which every step is first rejected once (all three simulators restored) gives the

@@ -45,9 +45,14 @@ void KiteSystem::set_added_mass(const AddedMass& B) {
   inverse_mass_ = lu.inverse();
 }
 
-void KiteSystem::set_aerodynamic_load(const Eigen::Vector3d& force, double yaw_moment) {
+void KiteSystem::set_aerodynamic_load(const Eigen::Vector3d& force, double yaw_moment,
+                                      const Eigen::Vector3d& force_rate, double yaw_moment_rate,
+                                      double t0) {
   aero_force_ = force;
   aero_yaw_moment_ = yaw_moment;
+  aero_force_rate_ = force_rate;
+  aero_yaw_moment_rate_ = yaw_moment_rate;
+  aero_t0_ = t0;
 }
 
 Eigen::Vector3d KiteSystem::position(const Eigen::VectorXd& y) const {
@@ -129,8 +134,10 @@ void KiteSystem::rhs(double t, const Eigen::VectorXd& y, Eigen::VectorXd& ydot) 
   Eigen::Matrix<double, 7, 1> load;
   load.head<3>() = N >= 2 ? Eigen::Vector3d(tdot.segment<3>(below) * tether_.node_mass(N - 1))
                           : Eigen::Vector3d::Zero();
-  load.segment<3>(3) = tdot.segment<3>(top) * tether_.node_mass(N) + aero_force_ + parasitic_drag(y);
-  load(6) = aero_yaw_moment_;
+  const double since = t - aero_t0_;
+  load.segment<3>(3) = tdot.segment<3>(top) * tether_.node_mass(N) + aero_force_ +
+                       since * aero_force_rate_ + parasitic_drag(y);
+  load(6) = aero_yaw_moment_ + since * aero_yaw_moment_rate_;
   const Eigen::Matrix<double, 7, 1> acc = inverse_mass_ * load;
   if (N >= 2) ydot.segment<3>(below) = acc.head<3>();
   ydot.segment<3>(top) = acc.segment<3>(3);

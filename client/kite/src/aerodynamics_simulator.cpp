@@ -19,7 +19,9 @@ AerodynamicsSimulator::AerodynamicsSimulator(client::Session session, const Cosi
       system_(system),
       coupling_(coupling),
       timing_(timing),
-      state_(std::move(initial)) {}
+      state_(std::move(initial)) {
+  if (options_.ode_before_aero) coupling_.load = state_.published;
+}
 
 void AerodynamicsSimulator::save() {
   const auto t0 = Clock::now();
@@ -34,6 +36,7 @@ void AerodynamicsSimulator::restore() {
   // only by the step() since save(), if any.
   if (session_.step_index() != saved_.step_index) session_.restore_before_step(saved_.step_index);
   state_ = saved_.state;
+  if (options_.ode_before_aero) coupling_.load = state_.published;
   timing_.aero_rpc += seconds_since(t0);
 }
 
@@ -166,6 +169,20 @@ void AerodynamicsSimulator::step(double t, double h) {
   coupling_.load.added_mass = B;
   coupling_.load.force = state_.loads.force + back.head<3>();
   coupling_.load.yaw_moment = state_.loads.moment.dot(f.y_b) + back(3);
+  if (options_.ode_before_aero) {
+    // The load at t + h, held over the next step: with load_extrapolation as the ramp through
+    // this load and the last one (a first-order hold), else constant.
+    const OdeLoad& last = state_.published;
+    const double since = t + h - last.t0;
+    coupling_.load.t0 = t + h;
+    coupling_.load.force_rate.setZero();
+    coupling_.load.yaw_moment_rate = 0.0;
+    if (options_.load_extrapolation && !first && since > 0) {
+      coupling_.load.force_rate = (coupling_.load.force - last.force) / since;
+      coupling_.load.yaw_moment_rate = (coupling_.load.yaw_moment - last.yaw_moment) / since;
+    }
+  }
+  state_.published = coupling_.load;
 }
 
 }  // namespace vortexd::kite::detail

@@ -39,6 +39,9 @@ class AerodynamicsSimulator final : public cosim::Simulator {
     std::uint32_t iterations = 0;  ///< BiCGSTAB iterations of the last step
     /// q = (v_{N-1}, v_N, r) (tether/kite.h) of the kinematics handed to the last step.
     GeneralisedVelocity q_previous = GeneralisedVelocity::Zero();
+    /// The load handed to the coupling at the last step (with ode_before_aero, the load the
+    /// ODE holds over the next step; restore() hands it on again).
+    OdeLoad published;
   };
 
   /// Takes the session over; keeps references to the other arguments (keep them alive).

@@ -69,7 +69,10 @@ struct Cosimulation::Parts {
       : kite(c.options_, *c.system_, coupling, c.timing_, y0, initial_load(f0)),
         steering(c.options_, *c.system_, coupling),
         aero(std::move(s), c.options_, *c.system_, coupling, c.timing_, initial_aero(f0)),
-        master({&steering, &aero, &kite}, c.options_.master) {}
+        master(c.options_.ode_before_aero
+                   ? std::vector<cosim::Simulator*>{&kite, &steering, &aero}
+                   : std::vector<cosim::Simulator*>{&steering, &aero, &kite},
+               c.options_.master) {}
 
   static detail::OdeLoad initial_load(const Eigen::Vector3d& f0) {
     detail::OdeLoad l;
@@ -79,6 +82,7 @@ struct Cosimulation::Parts {
   static detail::AerodynamicsSimulator::State initial_aero(const Eigen::Vector3d& f0) {
     detail::AerodynamicsSimulator::State a;
     a.loads.force = f0;
+    a.published = initial_load(f0);
     return a;
   }
 };

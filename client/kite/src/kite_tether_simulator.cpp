@@ -21,14 +21,23 @@ KiteTetherSimulator::KiteTetherSimulator(const CosimOptions& options, tether::Ki
 
 void KiteTetherSimulator::hold(const OdeLoad& load) {
   system_.set_added_mass(load.added_mass);
-  system_.set_aerodynamic_load(load.force, load.yaw_moment);
+  system_.set_aerodynamic_load(load.force, load.yaw_moment, load.force_rate, load.yaw_moment_rate,
+                               load.t0);
 }
 
 void KiteTetherSimulator::save() {
   const auto t0 = Clock::now();
+  // A step starts: from here on the ODE holds the coupling's load (with ode_before_aero, the
+  // load the session answered at the end of the last step, for the state now; otherwise the
+  // one it already holds), so that derivative() is the derivative the coming step starts with.
+  hold(coupling_.load);
   saved_.ode = integrator_.checkpoint();
-  saved_.load = {system_.aerodynamic_force(), system_.aerodynamic_yaw_moment(),
-                 system_.added_mass()};
+  saved_.load.force = system_.aerodynamic_force();
+  saved_.load.yaw_moment = system_.aerodynamic_yaw_moment();
+  saved_.load.force_rate = system_.aerodynamic_force_rate();
+  saved_.load.yaw_moment_rate = system_.aerodynamic_yaw_moment_rate();
+  saved_.load.t0 = system_.aerodynamic_load_time();
+  saved_.load.added_mass = system_.added_mass();
   timing_.cvode += seconds_since(t0);
 }
 

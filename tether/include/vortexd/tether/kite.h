@@ -20,8 +20,9 @@
 //   about y_b (tau = (z . y_b) (dy_b/dt . (e_up x y_b)) / |z - (z . y_b) y_b|), so that the
 //   body axes above rotate with exactly omega.
 // - Forces on node N: the tether's own (tension, damping, drag, gravity on the node mass), the
-//   aerodynamic force F_a (pressure loads from the panel method, world frame, held constant over
-//   a co-simulation step: set_aerodynamic_load) and the empirical parasitic drag
+//   aerodynamic force F_a (pressure loads from the panel method, world frame, held over a
+//   co-simulation step, constant or as a ramp F_a + (t - t_0) dF_a/dt: set_aerodynamic_load)
+//   and the empirical parasitic drag
 //       F_p = 1/2 rho C_D0 S_ref |v_a| v_a,   v_a = wind - v_N
 //   (evaluated at every right-hand side call, so it is integrated implicitly with the tether).
 // - Yaw: I_yaw dr/dt = M_y, the aerodynamic moment about y_b through the attachment point (set
@@ -88,8 +89,11 @@ class KiteSystem {
   void add_to_generalised_velocity(Eigen::VectorXd& y, const GeneralisedVelocity& dq) const;
 
   // The aerodynamic force (world frame, N) on the kite and its moment about y_b (N m), held
-  // constant until the next call.
-  void set_aerodynamic_load(const Eigen::Vector3d& force, double yaw_moment);
+  // until the next call: constant, or with rates (N/s, N m/s) the ramp force + (t - t0) rate
+  // (the rhs's t).
+  void set_aerodynamic_load(const Eigen::Vector3d& force, double yaw_moment,
+                            const Eigen::Vector3d& force_rate = Eigen::Vector3d::Zero(),
+                            double yaw_moment_rate = 0.0, double t0 = 0.0);
   const Eigen::Vector3d& aerodynamic_force() const { return aero_force_; }
   // The added-mass matrix B of the header comment, held until the next call. Throws
   // std::invalid_argument if it is not finite or makes the effective mass matrix singular
@@ -98,6 +102,9 @@ class KiteSystem {
   void set_added_mass(const AddedMass& B);
   const AddedMass& added_mass() const { return added_; }
   double aerodynamic_yaw_moment() const { return aero_yaw_moment_; }
+  const Eigen::Vector3d& aerodynamic_force_rate() const { return aero_force_rate_; }
+  double aerodynamic_yaw_moment_rate() const { return aero_yaw_moment_rate_; }
+  double aerodynamic_load_time() const { return aero_t0_; }
 
   // Kite position and velocity (the top node), and its frame.
   Eigen::Vector3d position(const Eigen::VectorXd& y) const;
@@ -128,6 +135,9 @@ class KiteSystem {
   KiteParams kite_;
   Eigen::Vector3d aero_force_ = Eigen::Vector3d::Zero();
   double aero_yaw_moment_ = 0.0;
+  Eigen::Vector3d aero_force_rate_ = Eigen::Vector3d::Zero();
+  double aero_yaw_moment_rate_ = 0.0;
+  double aero_t0_ = 0.0;
   AddedMass added_ = AddedMass::Zero();
   Eigen::Matrix<double, 7, 7> inverse_mass_;  // of the 7 x 7 system in the header comment
 };

@@ -2,18 +2,32 @@
 // and the kite-tether ODE (tether/kite.h, integrated by CVODE), coupled by the paper's master
 // (vortexd/cosim/master.h), with a steering controller (controller.h).
 //
-// One co-simulation step [t, t + h], in this order (the master's simulators):
-//   1. Steering: the command u_cmd(t) from the controller (or parked: 0, or a constant input),
-//      evaluated on the kite state at t; the steering actuator (a rate-limited first-order lag,
-//      CosimOptions) advances from u(t) to u(t + h), and the session gets the shape u(t + h).
-//   2. Aerodynamics: SetState(pose, velocity, angular velocity omega of kite.h at t, steering
-//      amplitude u(t + h), and its rate when steering_rate is on), then Step(h): the session
-//      moves the kite rigidly over the step, sheds and convects the wake and answers the
-//      pressure force F_a and the moment M_a about the attachment point at t + h (world
-//      frame). The ODE gets F_a and the yaw moment M_a . y_b, with the added-mass reaction put
-//      back (see "Added mass" below), and the added-mass matrix.
-//   3. Kite and tether: CVODE integrates the ODE from t to t + h with that load held constant
-//      (the parasitic drag is part of the ODE).
+// One co-simulation step [t, t + h], in this order (the master's simulators; "Coupling order"):
+//   1. Kite and tether: CVODE integrates the ODE from t to t + h holding the load the session
+//      answered at t (the end of the last step), as the ramp through its last two answers
+//      (load_extrapolation: a first-order hold) or constant; the parasitic drag is part of the
+//      ODE.
+//   2. Steering: the command u_cmd from the controller (or parked: 0, or a constant input),
+//      evaluated on the kite state at t + h; the steering actuator (a rate-limited first-order
+//      lag, CosimOptions) advances from u(t) to u(t + h).
+//   3. Aerodynamics: one Step(h) RPC with the kite's pose, velocity and angular velocity omega
+//      of kite.h at t + h and the steering amplitude u(t + h) (and its rate when steering_rate
+//      is on): the session moves the kite over the step, sheds and convects the wake and
+//      answers the pressure force F_a and the moment M_a about the attachment point at t + h
+//      (world frame). The ODE of the next step gets F_a and the yaw moment M_a . y_b, with the
+//      added-mass reaction put back (see "Added mass" below), and the added-mass matrix.
+// Coupling order. The session's clock and the kinematics it is handed agree: every solve at
+// t + h sees the kite at t + h, so the motion between two solves is the motion over the
+// session's own step, and a halved step hands it a proportionally smaller change. The order
+// before (ode_before_aero = false: steering on the state at t, then Step(h) to t + h with the
+// kinematics at t, then the ODE with that load) handed the session, at step n, the change of
+// the kinematics over step n - 1 as if it had happened over h_n. At a halving that is a
+// fictitious acceleration Delta q / h_n (1e4-1e5 m/s^2 at h = 1e-6 s, raw pressure forces of
+// 1e6 N), so a step rejected once was rejected at every halving down to h0; and at every
+// change of step size the loads jumped by 5%. Measured over the first 20 s of the default
+// flight: 38 steps forced at h0 and 146 rejections before, none and about 70 after; means at the
+// largest step h1 = 5 ms within 0.25% (tension) and 0.4% (speed) of the step-converged values,
+// against 0.8% and 0.1% before (README, "The kite").
 // Each simulator is its own unit (src/steering_simulator.h, aerodynamics_simulator.h,
 // kite_tether_simulator.h) with a State value: what it carries from one step to the next. What
 // one hands the next within a step (the kite state y(t), u(t + h) and its rate, the load the
@@ -108,6 +122,14 @@ struct CosimOptions {
   int wake_max_rows = 40;        ///< 20 m of wake, about 10 chords
   int solver_threads = 0;        ///< 0 = the daemon's default
   bool implicit_added_mass = true;  ///< see the header comment; false: plain explicit coupling
+  /// Order of a master step (see the header, "Coupling order"): true, the kite-tether ODE
+  /// (holding the load at t), steering, then the session steps to t + h with the kite's state at
+  /// t + h; false, the order before: steering, the session steps to t + h with the state at t,
+  /// then the ODE holds that load.
+  bool ode_before_aero = true;
+  /// With ode_before_aero: the ODE holds the load as the ramp through the session's last two
+  /// answers (first-order hold, second-order coupling) instead of constant.
+  bool load_extrapolation = true;
   double added_mass_update = 0.0;   ///< s between re-estimates of the added mass; 0: once
   int added_mass_samples = 5;       ///< steering amplitudes u in [-1, 1] at which B is measured
   // Start.
