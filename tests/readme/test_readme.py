@@ -126,6 +126,9 @@ NOT_RUN = {
                                       "Readme.MainJob through deploy/run.sh with a short --time",
     "vortexd-kite --time 60": "the main job's flight for a timing figure (a minute or more); "
                               "Readme.MainJob runs the same program with a short --time",
+    "vortexd-kite --aero-before-ode": "the main job's 60 s flight with the coupling order "
+                                      "before (a minute or more), for the README's comparison; "
+                                      "Readme.MainJob runs the same program",
     "tests/bench/bench_flight.py --old-rev 7048c17": "a benchmark: builds an old revision and "
                                                      "flies both builds 60 s (about 5 min), "
                                                      "timings only",

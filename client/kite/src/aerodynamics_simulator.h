@@ -1,12 +1,14 @@
-// The aerodynamics simulator of the co-simulation (cosimulation.h, step 2): the vortexd
+// The aerodynamics simulator of the co-simulation (cosimulation.h, step 3): the vortexd
 // session. Private to vortexd_kite.
 //
-// Over [t, t + h]: one Step(h) RPC carrying the kite's pose, velocity and angular velocity at t
-// (from the coupling's kite state) and the steering shape of the coupling (the same bits as
-// SetState then Step); the session answers the pressure loads at t + h. It hands the kite-tether
-// ODE the load to hold over the step (coupling.h, OdeLoad): with implicit_added_mass, the session's
-// load with its added-mass reaction -B (q_n - q_{n-1}) / h_n put back, and B itself
-// (cosimulation.h, "Added mass").
+// Over [t, t + h]: one Step(h) RPC carrying the kite's pose, velocity and angular velocity at
+// t + h (the coupling's kite state, which the kite-tether simulator has just advanced) and the
+// steering shape of the coupling (the same bits as SetState then Step); the session answers the
+// pressure loads at t + h. It hands the kite-tether ODE the load to hold over the next step
+// (coupling.h, OdeLoad): with implicit_added_mass, the session's load with its added-mass
+// reaction -B (q_n - q_{n-1}) / h_n put back, and B itself (cosimulation.h, "Added mass"); with
+// load_extrapolation, as the ramp through this load and the last one. With ode_before_aero
+// off (the order before) the kinematics are those at t and the load is held over this step.
 //
 // Checkpoint: the session's step index (no RPC) and a copy of State; restore() is one
 // RestoreState(before_step) back to the session's state before the step taken since (the

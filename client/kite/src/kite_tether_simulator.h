@@ -1,4 +1,4 @@
-// The kite-tether simulator of the co-simulation (cosimulation.h, step 3): the ODE of
+// The kite-tether simulator of the co-simulation (cosimulation.h, step 1): the ODE of
 // tether/kite.h integrated by CVODE. Private to vortexd_kite.
 //
 // Over [t, t + h]: the ODE holds the coupling's load (OdeLoad: force, yaw moment, added mass)
