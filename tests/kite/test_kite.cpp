@@ -235,11 +235,12 @@ TEST_F(KiteCosim, RejectedStepsDoNotFallToH0AndTheRawLoadsStayBounded) {
     if (s.t > 1e-3 && s.h <= o.master.h0 && s.rejections > 0) ++forced;
   });
   const auto& stats = sim.master().stats();
-  std::printf("14 s flight: %ld accepted, %ld rejected, %ld forced at h0, largest raw force %.0f N\n",
-              stats.accepted, stats.rejected, stats.forced_at_h0, largest);
+  std::printf(
+      "14 s flight: %ld accepted, %ld rejected, %ld forced at h0, largest raw force %.0f N\n",
+      stats.accepted, stats.rejected, stats.forced_at_h0, largest);
   EXPECT_EQ(stats.forced_at_h0, 0);
   EXPECT_EQ(forced, 0);
-  EXPECT_LT(largest, 2e4);  // the flight's forces are 2-7 kN
+  EXPECT_LT(largest, 2e4);       // the flight's forces are 2-7 kN
   EXPECT_GT(stats.rejected, 0);  // the linearity test did reject steps: the halvings happened
 }
 

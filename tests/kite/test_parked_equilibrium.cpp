@@ -74,10 +74,10 @@ TEST(ParkedEquilibrium, SameRestStateFromEveryStart) {
     const double angle = std::acos(top.normalized().dot(load.normalized()));
     EXPECT_LT(angle, 0.1 * kDeg) << "start " << start << " deg";
     if (start == starts.front())
-      std::printf("parked equilibrium: force (%.6f, %.3g, %.6f) N, kite elevation %.4f deg, "
-                  "%d Newton iterations, top segment %.4f deg off the node's load\n",
-                  F.x(), F.y(), F.z(),
-                  std::asin(line.position(eq.state, N).normalized().z()) / kDeg, eq.iterations,
-                  angle / kDeg);
+      std::printf(
+          "parked equilibrium: force (%.6f, %.3g, %.6f) N, kite elevation %.4f deg, "
+          "%d Newton iterations, top segment %.4f deg off the node's load\n",
+          F.x(), F.y(), F.z(), std::asin(line.position(eq.state, N).normalized().z()) / kDeg,
+          eq.iterations, angle / kDeg);
   }
 }

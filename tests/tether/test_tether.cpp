@@ -431,8 +431,8 @@ TEST(TetherStatics, EveryNearbyLoadSettlesAndTheLineIsSmoothInTheLoad) {
   Tether tether(p);
   const Eigen::VectorXd guess =
       tether.straight_state({std::cos(kPi / 3), 0, std::sin(kPi / 3)}, kL);
-  for (const Eigen::Vector3d& F0 :
-       {Eigen::Vector3d(189.654418, 0.0, 752.857909), Eigen::Vector3d(31.9330754, 0.0, 397.159963)}) {
+  for (const Eigen::Vector3d& F0 : {Eigen::Vector3d(189.654418, 0.0, 752.857909),
+                                    Eigen::Vector3d(31.9330754, 0.0, 397.159963)}) {
     tether.set_external_force(F0);
     const Eigen::VectorXd y0 = tether.static_equilibrium(guess);
     int failed = 0;
@@ -469,9 +469,9 @@ TEST(TetherStatics, TensionedLineIsIndependentOfTheGuessAndSlackTopFallsBackToNe
   Tether tether(p);
   const Eigen::VectorXd up = tether.straight_state({0.3, 0.1, 1.0}, kL);
   const Eigen::VectorXd across = tether.straight_state({1.0, -0.5, 0.2}, 0.99 * kL);
-  for (const Eigen::Vector3d& F : {Eigen::Vector3d(30, 0, 400), Eigen::Vector3d(-200, 50, 20),
-                                  Eigen::Vector3d(0, 1500, 300), Eigen::Vector3d(5, 0, 70),
-                                  Eigen::Vector3d(169, 112, 535)}) {
+  for (const Eigen::Vector3d& F :
+       {Eigen::Vector3d(30, 0, 400), Eigen::Vector3d(-200, 50, 20), Eigen::Vector3d(0, 1500, 300),
+        Eigen::Vector3d(5, 0, 70), Eigen::Vector3d(169, 112, 535)}) {
     tether.set_external_force(F);
     const Eigen::VectorXd a = tether.static_equilibrium(up);
     const Eigen::VectorXd b = tether.static_equilibrium(across);

@@ -328,8 +328,8 @@ bool Tether::determinate_equilibrium(Eigen::VectorXd& y) const {
       drag.setZero();
       if (p_.enable_drag) {
         const Eigen::Vector3d v_n = p_.wind - p_.wind.dot(t[j]) * t[j];
-        drag = 0.5 * p_.air_density * p_.drag_coefficient * p_.line_diameter * l[j] *
-               v_n.norm() * v_n;
+        drag =
+            0.5 * p_.air_density * p_.drag_coefficient * p_.line_diameter * l[j] * v_n.norm() * v_n;
       }
       const Eigen::Vector3d S_new = base + 0.5 * drag;
       settled = (S_new - S).norm() <= 1e-14 * T;
@@ -358,8 +358,7 @@ Eigen::VectorXd Tether::static_equilibrium(const Eigen::VectorXd& guess, StaticO
   y.tail(n).setZero();
   if (newton_equilibrium(y, o, residual)) return y;
   std::ostringstream os;
-  os << "Tether::static_equilibrium: no convergence (largest residual force " << residual
-     << " N)";
+  os << "Tether::static_equilibrium: no convergence (largest residual force " << residual << " N)";
   throw std::runtime_error(os.str());
 }
 

@@ -20,7 +20,7 @@ AerodynamicsSimulator::AerodynamicsSimulator(client::Session session, const Cosi
       coupling_(coupling),
       timing_(timing),
       state_(std::move(initial)) {
-  if (options_.ode_before_aero) coupling_.load = state_.published;
+  coupling_.load = state_.published;  // what the ODE holds until the first answer
 }
 
 void AerodynamicsSimulator::save() {

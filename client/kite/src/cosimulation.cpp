@@ -69,9 +69,8 @@ struct Cosimulation::Parts {
       : kite(c.options_, *c.system_, coupling, c.timing_, y0, initial_load(f0)),
         steering(c.options_, *c.system_, coupling),
         aero(std::move(s), c.options_, *c.system_, coupling, c.timing_, initial_aero(f0)),
-        master(c.options_.ode_before_aero
-                   ? std::vector<cosim::Simulator*>{&kite, &steering, &aero}
-                   : std::vector<cosim::Simulator*>{&steering, &aero, &kite},
+        master(c.options_.ode_before_aero ? std::vector<cosim::Simulator*>{&kite, &steering, &aero}
+                                          : std::vector<cosim::Simulator*>{&steering, &aero, &kite},
                c.options_.master) {}
 
   static detail::OdeLoad initial_load(const Eigen::Vector3d& f0) {
@@ -119,9 +118,9 @@ Cosimulation::Equilibrium Cosimulation::parked_equilibrium(const CosimOptions& o
 
   // The kite at rest hanging on the line under the aerodynamic force F: the node sees F, the
   // parasitic drag (at rest the wind's alone) and (inside the tether model) gravity.
-  const Eigen::VectorXd start = sys.straight_state(
-      o.initial_elevation_deg * kDeg, o.initial_azimuth_deg * kDeg, line.params().length,
-      o.initial_yaw_deg * kDeg);
+  const Eigen::VectorXd start =
+      sys.straight_state(o.initial_elevation_deg * kDeg, o.initial_azimuth_deg * kDeg,
+                         line.params().length, o.initial_yaw_deg * kDeg);
   const Eigen::Vector3d drag = sys.parasitic_drag(start);
   const int n = line.state_size();
   tether::Tether t(line.params());

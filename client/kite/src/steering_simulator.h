@@ -3,9 +3,9 @@
 // Over [t, t + h]: the command u_cmd from the controller (or parked: 0, or the constant input;
 // 0 before controller_start and while the kite is held), evaluated on the kite state of the
 // coupling (y(t + h), which the kite-tether simulator has just advanced; y(t) in the order
-// before ode_before_aero); then the actuator du/dt = clamp((u_cmd - u) / tau, -rate, rate) (CosimOptions),
-// explicit Euler from u(t) to u(t + h), clamped to [-1, 1]. It hands the coupling u(t + h) and
-// the step's mean rate (u(t + h) - u(t)) / h. It takes no part in the linearity test.
+// before ode_before_aero); then the actuator du/dt = clamp((u_cmd - u) / tau, -rate, rate)
+// (CosimOptions), explicit Euler from u(t) to u(t + h), clamped to [-1, 1]. It hands the coupling
+// u(t + h) and the step's mean rate (u(t + h) - u(t)) / h. It takes no part in the linearity test.
 #pragma once
 
 #include "coupling.h"
