@@ -161,6 +161,11 @@ Cosimulation::Equilibrium Cosimulation::parked_equilibrium(const CosimOptions& o
       J.col(i) = (force_at(Fp) - Fp - R) / h;
     }
     const Eigen::Vector3d step = -J.partialPivLu().solve(R);
+    if (step.lpNorm<Eigen::Infinity>() <= tolerance) {  // at the level of the solver's rounding
+      F += step;
+      G = force_at(F);
+      break;
+    }
     // Halve a step that does not reduce the residual (far from the solution).
     double alpha = 1.0;
     Eigen::Vector3d F_new = F + step, G_new = force_at(F_new);
