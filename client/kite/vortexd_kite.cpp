@@ -158,6 +158,11 @@ void add_model_flags(CLI::App& app, Flags& f) {
   app.add_option("--added-mass-update", o.added_mass_update,
                  "s between re-estimates of the added mass (0: once)")
       ->capture_default_str();
+  app.add_option("--mode-table-step", o.mode_table_step,
+                 "steering-amplitude spacing of the daemon's influence table (0: rebuild every "
+                 "steered shape exactly)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app.add_option(
          "--solver-threads", f.solver_threads,
          "panel-method threads (0: all cores for a local daemon, the daemon's default otherwise)")

@@ -476,6 +476,7 @@ panel::Options options(const v1::CreateSessionRequest& r) {
   o.solver.far_field_ratio = far == 0.0 ? 5.0 : far < 0.0 ? 0.0 : far;
   o.solver.surface_velocity = surface_velocity(s.surface_velocity(), "solver.surface_velocity");
   o.solver.threads = count(s.threads(), "solver.threads", INT_MAX);  // 0: the session's default
+  o.solver.mode_table_step = s.mode_table_step();  // >= 0 and finite: Options::validate
 
   const auto& w = r.wake();
   o.wake.mode = wake_mode(w.mode(), "wake.mode");

@@ -22,8 +22,9 @@
 //   that wing; a body without wings needs area > 0 (chord and span default to 1 m, the moment
 //   point to the origin); lift_axis (0, 0, 1), span_axis (0, 1, 0), normalised.
 //   Options: density 1.225, tolerance 1e-10, max_iterations 20000, far_field_ratio 5 (negative:
-//   0 = exact everywhere), wake max_rows 100; threads, row_length and core_radius 0 stay 0 (the
-//   session's default thread count Limits::solver_threads, the engine's automatic values).
+//   0 = exact everywhere), wake max_rows 100; threads, mode_table_step (off), row_length and
+//   core_radius 0 stay 0 (the session's default thread count Limits::solver_threads, no mode
+//   table, the engine's automatic values).
 // - Modes: displacement with exactly the body's node count (surfaces' nodes concatenated), split
 //   per surface; or (displacement empty) steering_scale != 0 for a body made only of wings:
 //   displacement (0, steering_scale * x_b, 0) with x_b = panel::chordwise_fractions().

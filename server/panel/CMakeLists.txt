@@ -16,6 +16,7 @@ set(VORTEXD_PANEL_SOURCES
   src/options.cpp
   src/engine.cpp
   src/body_cache.cpp
+  src/mode_table.cpp
   src/preconditioner.cpp
   src/assembly.cpp
   src/linear_solve.cpp

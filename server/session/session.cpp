@@ -225,7 +225,10 @@ Session::Session(std::string id, SessionSetup setup, const Limits& limits)
   // 3. The model (validates every surface).
   std::vector<panel::Body> bodies;
   bodies.reserve(setup.bodies.size());
-  for (auto& bsu : setup.bodies) bodies.push_back(std::move(bsu.body));
+  for (auto& bsu : setup.bodies) {
+    bsu.body.modes = bsu.modes;  // the engine's hint for its mode table (mode_table.h)
+    bodies.push_back(std::move(bsu.body));
+  }
   std::shared_ptr<const panel::Model> model;
   try {
     model = std::make_shared<const panel::Model>(std::move(bodies));

@@ -8,6 +8,8 @@
 //   shape rigid:     the steering amplitude stays at 0.3: the body-on-body blocks are cached
 //   shape deforming: the amplitude changes at every step (as under the controller, 0.3 +-
 //                    0.02): the blocks are rebuilt at every step
+//   shape table:     the same steering, the blocks interpolated from the mode table
+//                    (SolverOptions::mode_table_step 0.05, as vortexd-kite flies)
 // Counters: iterations (BiCGSTAB, median), assembly_ms, solve_ms, wake_ms (medians).
 #include <benchmark/benchmark.h>
 
@@ -50,11 +52,13 @@ std::vector<vp::Vector3> deformed(double u) {
 
 void BM_KiteStep(benchmark::State& st) {
   const bool free_wake = st.range(0) != 0, deforming = st.range(1) != 0;
+  const bool table = st.range(1) == 2;
   const int threads = static_cast<int>(st.range(2));
-  vp::Body body{"kite", {kite().surface}, kite().reference};
+  vp::Body body{"kite", {kite().surface}, kite().reference, {{"steering", {kite().steering}}}};
   auto model = std::make_shared<const vp::Model>(std::vector<vp::Body>{std::move(body)});
   vp::Options o;
   o.solver.threads = threads;
+  o.solver.mode_table_step = table ? 0.05 : 0.0;
   o.wake.mode = free_wake ? vp::WakeMode::kFree : vp::WakeMode::kPrescribed;
   o.wake.row_length = 0.5;
   o.wake.max_rows = 40;
@@ -130,7 +134,7 @@ void BM_TetherMasterStep(benchmark::State& st) {
 BENCHMARK(BM_TetherMasterStep)->Unit(benchmark::kMicrosecond)->MinTime(1.0)->UseRealTime();
 BENCHMARK(BM_KiteStep)
     ->ArgNames({"free", "deforming", "threads"})
-    ->ArgsProduct({{0, 1}, {0, 1}, {1, 2}})
+    ->ArgsProduct({{0, 1}, {0, 1, 2}, {1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(1.0)
     ->UseRealTime();

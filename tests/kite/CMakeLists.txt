@@ -7,6 +7,10 @@ if(TARGET vortexd_kite)
   add_executable(test_parked_equilibrium test_parked_equilibrium.cpp)
   target_link_libraries(test_parked_equilibrium PRIVATE vortexd::kite GTest::gtest_main)
   gtest_discover_tests(test_parked_equilibrium DISCOVERY_TIMEOUT 60)
+  # The mode table of the steered kite against exact rebuilds (in process).
+  add_executable(test_mode_table test_mode_table.cpp)
+  target_link_libraries(test_mode_table PRIVATE vortexd::kite GTest::gtest_main)
+  gtest_discover_tests(test_mode_table DISCOVERY_TIMEOUT 60)
 endif()
 # The kite co-simulation (client/kite) against the real daemon over localhost.
 if(TARGET vortexd AND TARGET vortexd_kite)

@@ -49,6 +49,7 @@ v1::CreateSessionRequest session_request(const CosimOptions& o, const KiteMesh& 
   r.mutable_wake()->set_row_length(o.wake_row_length);
   r.mutable_wake()->set_max_rows(static_cast<std::uint32_t>(o.wake_max_rows));
   if (o.solver_threads > 0) r.mutable_solver()->set_threads(static_cast<std::uint32_t>(o.solver_threads));
+  r.mutable_solver()->set_mode_table_step(o.mode_table_step);
   return r;
 }
 

@@ -180,13 +180,15 @@ class SolverOptions:
     """Solver options (proto SolverOptions); 0 = server default. ``linear_solver``: bicgstab |
     dense_lu; ``tolerance`` (0 = 1e-10); ``max_iterations`` (0 = 20000); ``far_field_ratio``
     (0 = 5, negative = exact everywhere); ``surface_velocity``: maskew | marcov; ``threads``
-    (0 = the daemon's --solver-threads)."""
+    (0 = the daemon's --solver-threads); ``mode_table_step`` (0 = off: the amplitude spacing of
+    the influence table of a body with one deformation mode, see the proto)."""
     linear_solver: str = "bicgstab"
     tolerance: float = 0.0
     max_iterations: int = 0
     far_field_ratio: float = 0.0
     surface_velocity: str = "maskew"
     threads: int = 0
+    mode_table_step: float = 0.0
 
     def to_proto(self) -> pb.SolverOptions:
         """The vortexd.v1.SolverOptions message."""
@@ -196,7 +198,8 @@ class SolverOptions:
                                 far_field_ratio=float(self.far_field_ratio),
                                 surface_velocity=_enum(self.surface_velocity, _VELOCITY,
                                                        "surface_velocity"),
-                                threads=int(self.threads))
+                                threads=int(self.threads),
+                                mode_table_step=float(self.mode_table_step))
 
 
 @dataclass

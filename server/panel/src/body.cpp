@@ -1,6 +1,7 @@
 #include "vortexd/panel/body.h"
 
 #include <map>
+#include <string>
 #include <sstream>
 
 namespace vortexd::panel {
@@ -56,6 +57,23 @@ Model::Model(std::vector<Body> bodies) : bodies_(std::move(bodies)) {
       g += static_cast<int>(surface.panel_count());
     }
     body_end_[b] = g;
+    for (std::size_t k = 0; k < body.modes.size(); ++k) {
+      const Mode& mode = body.modes[k];
+      const std::string what = "body '" + body.name + "': mode " + std::to_string(k) + " ('" +
+                               mode.name + "')";
+      if (mode.displacement.size() != body.surfaces.size())
+        throw GeometryError(what + ": has " + std::to_string(mode.displacement.size()) +
+                            " surfaces' displacements, the body " +
+                            std::to_string(body.surfaces.size()) + " surfaces");
+      for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
+        if (mode.displacement[s].size() != body.surfaces[s].node_count())
+          throw GeometryError(what + ": surface " + std::to_string(s) + " has " +
+                              std::to_string(body.surfaces[s].node_count()) + " nodes, the mode " +
+                              std::to_string(mode.displacement[s].size()) + " displacements");
+        for (const Vector3& d : mode.displacement[s])
+          if (!d.allFinite()) throw GeometryError(what + ": a displacement is not finite");
+      }
+    }
   }
 }
 

@@ -115,79 +115,86 @@ void update_caches(const Context& ctx, const State& state) {
   }
 }
 
-void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector<Vector3>> nodes,
-                      BodyCache& c) {
-  const auto& bodies = ctx.model.bodies();
+std::vector<PanelData> body_panels(const Body& body, const std::vector<std::vector<Vector3>>& nodes) {
+  std::vector<PanelData> panels;
+  for (std::size_t s = 0; s < body.surfaces.size(); ++s)
+    for (std::size_t i = 0; i < body.surfaces[s].panel_count(); ++i)
+      panels.push_back(panel_of(body.surfaces[s], nodes[s], static_cast<int>(i),
+                                Eigen::Isometry3d::Identity()));
+  return panels;
+}
+
+void tangent_frames(const std::vector<PanelData>& panels, std::vector<Vector3>& l,
+                    std::vector<Vector3>& m) {
+  const std::size_t n = panels.size();
+  l.resize(n);
+  m.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    Vector3 e = panels[i].corner[1] - panels[i].corner[0];
+    e -= e.dot(panels[i].normal) * panels[i].normal;
+    l[i] = e.norm() > 0 ? Vector3(e.normalized()) : panels[i].normal.unitOrthogonal();
+    m[i] = panels[i].normal.cross(l[i]);
+  }
+}
+
+void build_self_blocks(const Context& ctx, const Body& body, const std::vector<PanelData>& panels,
+                       const std::vector<Vector3>& l, const std::vector<Vector3>& m,
+                       SelfBlocks& out) {
   const bool marcov = ctx.options.solver.surface_velocity == SurfaceVelocity::kMarcov;
   const double ffr = ctx.options.solver.far_field_ratio;
-  {
-    std::vector<PanelData> panels;
-    for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s)
-      for (std::size_t i = 0; i < bodies[b].surfaces[s].panel_count(); ++i)
-        panels.push_back(panel_of(bodies[b].surfaces[s], nodes[s], static_cast<int>(i),
-                                  Eigen::Isometry3d::Identity()));
-    const int n = static_cast<int>(panels.size());
-    // Tangent frames: l along the first edge, projected onto the panel; m = n x l.
-    std::vector<Vector3>& l = c.l;
-    std::vector<Vector3>& m = c.m;
-    l.resize(n);
-    m.resize(n);
-    for (int i = 0; i < n; ++i) {
-      Vector3 e = panels[i].corner[1] - panels[i].corner[0];
-      e -= e.dot(panels[i].normal) * panels[i].normal;
-      l[i] = e.norm() > 0 ? Vector3(e.normalized()) : panels[i].normal.unitOrthogonal();
-      m[i] = panels[i].normal.cross(l[i]);
-    }
-    resize_huge(c.D, n, n);
-    resize_huge(c.S, n, n);
-    if (marcov) {
-      c.Vdl.resize(n, n);
-      c.Vdm.resize(n, n);
-      c.Vsl.resize(n, n);
-      c.Vsm.resize(n, n);
-    } else {
-      c.Vdl.resize(0, 0);
-      c.Vdm.resize(0, 0);
-      c.Vsl.resize(0, 0);
-      c.Vsm.resize(0, 0);
-    }
-    // Column-major storage: fill column j (source panel) for all rows i in one task.
-    const PointSet points = PointSet::centroids(panels);
+  const int n = static_cast<int>(panels.size());
+  resize_huge(out.D, n, n);
+  resize_huge(out.S, n, n);
+  for (Eigen::MatrixXd* v : {&out.Vdl, &out.Vdm, &out.Vsl, &out.Vsm})
+    v->resize(marcov ? n : 0, marcov ? n : 0);
+  // Column-major storage: fill column j (source panel) for all rows i in one task.
+  const PointSet points = PointSet::centroids(panels);
 #pragma omp parallel for schedule(dynamic, 8) if (ctx.threads > 1) num_threads(ctx.threads)
-    for (int j = 0; j < n; ++j) {
-      const PanelData& pj = panels[j];
-      panel_potentials(pj, points, 0, n, ffr, &c.S(0, j), &c.D(0, j));
-      c.D(j, j) = 0.0;  // set below from the closed-surface identity
-      if (!marcov) continue;
-      for (int i = 0; i < n; ++i) {
-        const Vector3& x = panels[i].centroid;
-        const Vector3 vd = doublet_velocity(pj, x, ffr, 0.0);
-        const Vector3 vs = source_velocity(pj, x, ffr, 0.0);
-        c.Vdl(i, j) = vd.dot(l[i]);
-        c.Vdm(i, j) = vd.dot(m[i]);
-        c.Vsl(i, j) = vs.dot(l[i]);
-        c.Vsm(i, j) = vs.dot(m[i]);
-      }
+  for (int j = 0; j < n; ++j) {
+    const PanelData& pj = panels[j];
+    panel_potentials(pj, points, 0, n, ffr, &out.S(0, j), &out.D(0, j));
+    out.D(j, j) = 0.0;  // set below from the closed-surface identity
+    if (!marcov) continue;
+    for (int i = 0; i < n; ++i) {
+      const Vector3& x = panels[i].centroid;
+      const Vector3 vd = doublet_velocity(pj, x, ffr, 0.0);
+      const Vector3 vs = source_velocity(pj, x, ffr, 0.0);
+      out.Vdl(i, j) = vd.dot(l[i]);
+      out.Vdm(i, j) = vd.dot(m[i]);
+      out.Vsl(i, j) = vs.dot(l[i]);
+      out.Vsm(i, j) = vs.dot(m[i]);
     }
-    // Self term: the doublet sheet of a closed surface sums to -1 at an inner point, so
-    // D_ii = -1 - sum_{j != i} D_ij over the panel's own surface. This is the inner-side limit
-    // for a flat panel (-1/2) and the consistent one for a twisted panel, whose centroid is not
-    // on its two triangles; it also makes a constant mu give exactly zero inner potential.
-    for (std::size_t s = 0, begin = 0; s < bodies[b].surfaces.size(); ++s) {
-      const std::size_t end = begin + bodies[b].surfaces[s].panel_count();
-      for (std::size_t i = begin; i < end; ++i)
-        c.D(i, i) = -1.0 - c.D.block(i, begin, 1, end - begin).sum();
-      begin = end;
-    }
-    if (c.stencils.empty()) c.stencils = gradient_stencils(ctx.model, static_cast<int>(b));
-    c.gradient = gradient_weights(c.stencils, panels, l, m, ctx.threads);
-    c.lu.reset();
-    c.rest = true;
-    for (std::size_t s = 0; s < bodies[b].surfaces.size(); ++s)
-      c.rest = c.rest && nodes[s] == bodies[b].surfaces[s].nodes();
-    c.nodes = std::move(nodes);
-    c.valid = true;
   }
+  // Self term: the doublet sheet of a closed surface sums to -1 at an inner point, so
+  // D_ii = -1 - sum_{j != i} D_ij over the panel's own surface. This is the inner-side limit
+  // for a flat panel (-1/2) and the consistent one for a twisted panel, whose centroid is not
+  // on its two triangles; it also makes a constant mu give exactly zero inner potential.
+  for (std::size_t s = 0, begin = 0; s < body.surfaces.size(); ++s) {
+    const std::size_t end = begin + body.surfaces[s].panel_count();
+    for (std::size_t i = begin; i < end; ++i)
+      out.D(i, i) = -1.0 - out.D.block(i, begin, 1, end - begin).sum();
+    begin = end;
+  }
+}
+
+void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector<Vector3>> nodes,
+                      BodyCache& c) {
+  const Body& body = ctx.model.bodies()[b];
+  const std::vector<PanelData> panels = body_panels(body, nodes);
+  tangent_frames(panels, c.l, c.m);
+  c.rest = true;
+  for (std::size_t s = 0; s < body.surfaces.size(); ++s)
+    c.rest = c.rest && nodes[s] == body.surfaces[s].nodes();
+  c.nearest.reset();
+  if (!c.rest && ctx.options.solver.mode_table_step > 0)
+    if (const auto a = mode_amplitude(body, nodes))
+      c.nearest = interpolate_self_blocks(ctx, b, *a, c.table, c);
+  if (!c.nearest) build_self_blocks(ctx, body, panels, c.l, c.m, c);
+  if (c.stencils.empty()) c.stencils = gradient_stencils(ctx.model, static_cast<int>(b));
+  c.gradient = gradient_weights(c.stencils, panels, c.l, c.m, ctx.threads);
+  c.lu.reset();
+  c.nodes = std::move(nodes);
+  c.valid = true;
 }
 
 }  // namespace vortexd::panel::detail

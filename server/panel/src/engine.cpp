@@ -44,7 +44,7 @@ PanelData panel_of(const Surface& surface, const std::vector<Vector3>& nodes, in
   std::array<Vector3, 4> corners;
   for (int k = 0; k < c; ++k) corners[k] = t * nodes[p[k]];
   if (c == 3) corners[3] = corners[2];
-  return make_panel(corners, c);
+  return make_panel(corners, c, surface.diagonal(i));
 }
 
 double row_length(const Options& options, const WakeTopology& topo) {

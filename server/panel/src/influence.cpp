@@ -11,16 +11,17 @@ constexpr double kInv4Pi = 0.25 / std::numbers::pi;
 
 }  // namespace
 
-PanelData make_panel(const std::array<Vector3, 4>& given, int corners) {
+int shorter_diagonal(const std::array<Vector3, 4>& c) {
+  return (c[3] - c[1]).squaredNorm() < (1.0 - 1e-9) * (c[2] - c[0]).squaredNorm() ? 1 : 0;
+}
+
+PanelData make_panel(const std::array<Vector3, 4>& given, int corners, int diagonal) {
   PanelData p;
   p.corners = corners;
-  // A non-planar quadrilateral is split into two triangles along its shorter diagonal, which is
-  // a property of the shape, not of the corner numbering: a mirrored panel (corners listed the
-  // other way round) is then split the same way, and mirror symmetry holds to rounding.
+  // A non-planar quadrilateral is two triangles split along a diagonal (see the header):
+  // split along 1-3 is the given corners rotated by one.
   std::array<Vector3, 4> c = given;
-  // Near-ties keep the given order, so that rounding (e.g. of a rigid motion) cannot flip the
-  // split of a panel whose diagonals are equal, such as a rectangle or an isosceles trapezoid.
-  if (corners == 4 && (c[3] - c[1]).squaredNorm() < (1.0 - 1e-9) * (c[2] - c[0]).squaredNorm())
+  if (corners == 4 && (diagonal < 0 ? shorter_diagonal(given) : diagonal) == 1)
     c = {given[1], given[2], given[3], given[0]};
   p.corner = c;
   Vector3 normal_area;

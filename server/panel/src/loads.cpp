@@ -34,7 +34,7 @@ void panel_area(const Surface& surface, const std::vector<Vector3>& nodes, std::
   std::array<Vector3, 4> corners;
   for (int k = 0; k < c; ++k) corners[k] = nodes[p[k]];
   if (c == 3) corners[3] = corners[2];
-  const PanelData d = make_panel(corners, c);
+  const PanelData d = make_panel(corners, c, surface.diagonal(i));
   *centroid = d.centroid;
   *normal_area = d.area * d.normal;
 }

@@ -43,6 +43,13 @@ std::vector<BlockLUPreconditioner::Block> block_lu_blocks(const Context& ctx) {
   const int nb = static_cast<int>(ctx.model.bodies().size());
   for (int b = 0; b < nb; ++b) {
     BodyCache& c = ctx.cache[b];
+    if (!c.rest && c.nearest) {  // a deformed body with blocks from its mode table
+      if (!c.nearest->lu) c.nearest->lu = factorize_block(c.nearest->blocks.D, ctx.threads);
+      const BlockLU& f = *c.nearest->lu;
+      blocks.push_back({ctx.model.body_begin(b), ctx.model.body_end(b) - ctx.model.body_begin(b),
+                        f.lu.get(), f.inverse.size() > 0 ? &f.inverse : nullptr});
+      continue;
+    }
     if (c.rest) {
       if (!c.lu) c.lu = factorize_block(c.D, ctx.threads);
       if (!c.rest_lu) c.rest_lu = c.lu;

@@ -3,7 +3,8 @@
 // Block Jacobi over the bodies: each body's block of the system is preconditioned with the LU
 // factorisation of a doublet block of that body alone (no wake, no other body), taken from its
 // BodyCache: the block of its current shape when the body is at its rest shape, else the block
-// of its rest shape (built once per Workspace). With one body the system differs from that block
+// of its rest shape (built once per Workspace), or, when its blocks come from its mode table
+// (mode_table.h), the block of the table's grid shape nearest to it. With one body the system differs from that block
 // by the Kutta columns (low rank) and, for a deformed body, by the deformation, so BiCGSTAB
 // converges in a handful of iterations instead of ~50 with Eigen's diagonal preconditioner; it
 // still converges to the same tolerance on the true matrix. Every factor is a pure function of

@@ -280,13 +280,15 @@ detail::WorkspaceImpl& Solver::open(Workspace& workspace) const {
   if (w.model.get() != model_.get())
     bad("workspace: built for another model (make it with this solver's make_workspace())");
   const bool same = w.far_field_ratio == options_.solver.far_field_ratio &&
-                    w.surface_velocity == options_.solver.surface_velocity;
+                    w.surface_velocity == options_.solver.surface_velocity &&
+                    w.mode_table_step == options_.solver.mode_table_step;
   if (w.built && !same) {
     w.cache.clear();
     w.cache.resize(model_->bodies().size());
   }
   w.far_field_ratio = options_.solver.far_field_ratio;
   w.surface_velocity = options_.solver.surface_velocity;
+  w.mode_table_step = options_.solver.mode_table_step;
   w.built = true;
   return w;
 }

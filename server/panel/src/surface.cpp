@@ -61,6 +61,7 @@ void Surface::set_nodes(std::vector<Vector3> nodes) {
     throw GeometryError(s.str());
   }
   nodes_ = std::move(nodes);
+  diagonal_.clear();  // a new shape of the surface: its splits follow it
   compute_geometry();
 }
 
@@ -68,12 +69,19 @@ void Surface::compute_geometry() {
   // The same construction as the solver's panels (influence.h: make_panel), so that centroids
   // and areas agree everywhere.
   geometry_.resize(panels_.size());
+  if (diagonal_.size() != panels_.size()) {  // at construction: fixed by these nodes
+    diagonal_.assign(panels_.size(), 0);
+    for (std::size_t i = 0; i < panels_.size(); ++i)
+      if (corner_count(i) == 4)
+        diagonal_[i] = shorter_diagonal({nodes_[panels_[i][0]], nodes_[panels_[i][1]],
+                                         nodes_[panels_[i][2]], nodes_[panels_[i][3]]});
+  }
   for (std::size_t i = 0; i < panels_.size(); ++i) {
     const int c = corner_count(i);
     std::array<Vector3, 4> corners;
     for (int k = 0; k < c; ++k) corners[k] = nodes_[panels_[i][k]];
     if (c == 3) corners[3] = corners[2];
-    const PanelData p = make_panel(corners, c);
+    const PanelData p = make_panel(corners, c, diagonal_[i]);
     PanelGeometry& g = geometry_[i];
     g.centroid = p.centroid;
     g.normal = p.area > 0 ? p.normal : Vector3::Zero();

@@ -121,6 +121,11 @@ struct CosimOptions {
   double wake_row_length = 0.5;  ///< m (a quarter of the mean chord); 0 = the engine's 0.1 x chord
   int wake_max_rows = 40;        ///< 20 m of wake, about 10 chords
   int solver_threads = 0;        ///< 0 = the daemon's default
+  /// Steering-amplitude spacing of the session's influence table (SolverOptions.mode_table_step):
+  /// the steered kite's self-influence blocks are interpolated in u between exact blocks at
+  /// multiples of it instead of rebuilt at every step; 0 = exact rebuilds. At 0.05 the loads
+  /// differ from exact rebuilds by about 1e-5 (tests/kite/test_mode_table.cpp).
+  double mode_table_step = 0.05;
   bool implicit_added_mass = true;  ///< see the header comment; false: plain explicit coupling
   /// Order of a master step (see the header, "Coupling order"): true, the kite-tether ODE
   /// (holding the load at t), steering, then the session steps to t + h with the kite's state at

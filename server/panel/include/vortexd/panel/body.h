@@ -10,6 +10,11 @@
 //   the kite of KITE.md: y_b and z_b).
 // - Model is the immutable scene: bodies plus the flattened panel numbering used by the linear
 //   system. Panel g of the model is panel `local` of surface `surface` of body `body`.
+// - Modes (optional) are the body's known deformation modes: node positions rest + sum_k a_k
+//   mode_k. They do not deform anything by themselves (the state's surface_nodes are the shape,
+//   state.h); they tell the engine the family a shape comes from, so that with
+//   SolverOptions::mode_table_step > 0 a body with exactly one mode has its self-influence
+//   blocks interpolated in the amplitude instead of rebuilt for every shape (mode_table.h).
 #pragma once
 
 #include <string>
@@ -28,10 +33,18 @@ struct ReferenceValues {
   Vector3 span_axis = Vector3::UnitY();    ///< body frame, unit, normal to lift_axis
 };
 
+/// A deformation mode: a body-frame displacement per node of every surface, m per unit
+/// amplitude ([surface][node], the surfaces' node order).
+struct Mode {
+  std::string name;
+  std::vector<std::vector<Vector3>> displacement;
+};
+
 struct Body {
   std::string name;
   std::vector<Surface> surfaces;
   ReferenceValues reference;
+  std::vector<Mode> modes;  ///< optional; Model checks their sizes and that they are finite
 };
 
 /// Where panel g of the model lives.

@@ -60,8 +60,18 @@ struct PanelData {
   bool planar = false;  ///< corners within 1e-12 diameters of the mean plane: flat == corner
 };
 
-/// Builds PanelData from up to four corners (corners == 3 ignores c[3]).
-PanelData make_panel(const std::array<Vector3, 4>& c, int corners);
+/// Builds PanelData from up to four corners (corners == 3 ignores c[3]). A non-planar
+/// quadrilateral is split into two triangles (the doublet's true surface, the centroid) along
+/// the diagonal `diagonal`: 0 = corners 0-2, 1 = corners 1-3, -1 = the shorter one
+/// (shorter_diagonal). Body panels pass their surface's split (Surface::diagonal), fixed by the
+/// rest shape, so that a deforming panel's influence stays a smooth function of its corners.
+PanelData make_panel(const std::array<Vector3, 4>& c, int corners, int diagonal = -1);
+
+/// The diagonal along which make_panel splits a quadrilateral by default: 1 (corners 1-3) when
+/// it is shorter than 0-2 by more than a relative 1e-9, else 0 (near-ties keep the given order,
+/// so that rounding, e.g. of a rigid motion, cannot flip the split of a panel whose diagonals
+/// are equal). A property of the shape, not of the numbering: a mirrored panel splits the same.
+int shorter_diagonal(const std::array<Vector3, 4>& c);
 
 /// Unit-strength potentials at x. far_field_ratio <= 0 disables the far-field approximation.
 double source_potential(const PanelData& p, const Vector3& x, double far_field_ratio);

@@ -61,6 +61,13 @@ struct SolverOptions {
   /// Worker threads of the engine's parallel loops (assembly, wake convection, the LU
   /// factorisation); 0 = all cores. Results do not depend on it.
   int threads = 0;
+  /// Amplitude spacing of the influence table of a body with exactly one deformation mode
+  /// (Body::modes); 0 = off. With it, a shape rest + a x mode has the body's self-influence
+  /// blocks interpolated (cubic Lagrange, in a) between exact blocks at the amplitudes k x step,
+  /// each built once on first use, and BiCGSTAB preconditioned with the LU of the nearest one.
+  /// The blocks' error is O(step^4) (mode_table.h gives measured figures); results remain a pure
+  /// function of the state. Any other shape is rebuilt exactly.
+  double mode_table_step = 0.0;
 };
 
 struct WakeOptions {

@@ -75,6 +75,13 @@ class Surface {
   std::size_t node_count() const { return nodes_.size(); }
   /// Number of corners of panel i (3 or 4).
   int corner_count(std::size_t i) const { return panels_[i][3] < 0 ? 3 : 4; }
+  /// The diagonal along which quadrilateral i is split into two triangles (make_panel):
+  /// shorter_diagonal of the surface's nodes (set at construction and by set_nodes), used by the
+  /// engine for every deformed shape of the panel (State's surface_nodes), so that a deforming
+  /// body's influence coefficients and collocation points are smooth functions of its nodes (a
+  /// split that followed the deformed shape would flip where the diagonals cross and make the
+  /// loads jump). 0 for a triangle.
+  int diagonal(std::size_t i) const { return diagonal_[i]; }
 
   /// Neighbour across edge k of panel i (edge k runs from corner k to corner k+1), or -1 when the
   /// edge is on a boundary. Edges on a trailing edge have their neighbour set too; use
@@ -106,6 +113,7 @@ class Surface {
   std::vector<TrailingEdgeSegment> trailing_edges_;
   std::vector<PanelGeometry> geometry_;
   std::vector<std::array<int, 4>> neighbours_;
+  std::vector<int> diagonal_;
 };
 
 }  // namespace vortexd::panel

@@ -91,10 +91,7 @@ struct Limits {
 };
 
 /// A deformation mode: displacement per node (per surface, body frame), m per unit amplitude.
-struct Mode {
-  std::string name;
-  std::vector<std::vector<Vector3>> displacement;  ///< [surface][node]
-};
+using Mode = panel::Mode;  ///< name, displacement [surface][node]
 
 struct BodySetup {
   panel::Body body;
