@@ -262,6 +262,42 @@ TEST(Phases, SolveLinearGivesTheSameSolutionWithLUAndBiCGSTAB) {
   EXPECT_EQ(x.correction.size(), 0);
 }
 
+// The preconditioner's Woodbury correction for the Kutta columns (preconditioner.h): applied to
+// the system matrix of bodies at their rest shape, M A is the identity on each body's own block
+// (to rounding), and BiCGSTAB needs fewer iterations with it than without.
+TEST(Phases, KuttaCorrectionInvertsEachBodysBlock) {
+  TwoBodies scene;
+  Engine e(scene.model, scene.options);
+  const d::Context ctx = e.ctx();
+  d::update_caches(ctx, scene.state);
+  const d::World world = d::build_world(ctx, scene.state);
+  const d::WakePanels wake = d::collect_wake(ctx, scene.state);
+  const d::Sources src = d::panel_sources(ctx, world, scene.state);
+  const d::System system = d::assemble(ctx, world, wake, src.sigma);
+  ASSERT_FALSE(system.kutta_pairs.empty());
+  d::BlockLUPreconditioner M;
+  M.set_blocks(d::block_lu_blocks(ctx));
+  M.add_kutta({&system.kutta_columns, &system.kutta_pairs}, ctx.threads);
+  for (int b = 0; b < 2; ++b) {
+    const int b0 = scene.model->body_begin(b), nb = scene.model->body_end(b) - b0;
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(e.work.rows());
+    x.segment(b0, nb) = Eigen::VectorXd::LinSpaced(nb, -1.0, 2.0);
+    // Only the block's own rows: A restricted to the body's block.
+    Eigen::VectorXd Ax = Eigen::VectorXd::Zero(e.work.rows());
+    Ax.segment(b0, nb) = e.work.block(b0, b0, nb, nb) * x.segment(b0, nb);
+    Eigen::VectorXd y;
+    M.apply(Ax, y, ctx.threads);
+    EXPECT_LT((y.segment(b0, nb) - x.segment(b0, nb)).norm(), 1e-10 * x.norm()) << b;
+  }
+  d::LinearSolution with, without;
+  const SolveSummary a = d::solve_linear(ctx, e.work, system.rhs, {}, nullptr, &with,
+                                         {&system.kutta_columns, &system.kutta_pairs});
+  const SolveSummary c = d::solve_linear(ctx, e.work, system.rhs, {}, nullptr, &without);
+  ASSERT_TRUE(a.converged && c.converged);
+  EXPECT_LT(a.iterations, c.iterations);
+  EXPECT_LT((with.mu - without.mu).norm(), 1e-8 * without.mu.norm());
+}
+
 TEST(Phases, BlockLUBlocksFactoriseEachBodyAtItsRestShape) {
   TwoBodies scene;
   Engine e(scene.model, scene.options);

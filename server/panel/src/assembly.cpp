@@ -140,7 +140,9 @@ System assemble(const Context& ctx, const World& world, const WakePanels& wake,
   for (int k = 0; k < nk; ++k) {
     A.col(wake.kutta_list[k].upper) += kutta_col.col(k);
     A.col(wake.kutta_list[k].lower) -= kutta_col.col(k);
+    system.kutta_pairs.emplace_back(wake.kutta_list[k].upper, wake.kutta_list[k].lower);
   }
+  if (nk > 0) system.kutta_columns = std::move(kutta_col);
   system.rhs = wake_rhs + source_rhs;
   return system;
 }

@@ -10,6 +10,8 @@
 // enters the right-hand side. Sizes: n = Model::panel_count(), global numbering.
 #pragma once
 
+#include <utility>
+
 #include <vector>
 
 #include <Eigen/Core>
@@ -37,6 +39,12 @@ struct System {
   /// (their strengths) at every collocation point.
   std::vector<Vector3> kutta_velocity;
   std::vector<Vector3> wake_velocity;
+  /// The Kutta columns: the potential of each Kutta-row panel k of unit strength at every
+  /// collocation point (n x kutta_list.size()), added to A as +column of its upper panel and
+  /// -column of its lower one; with kutta_pairs (upper, lower) the low-rank part of A that the
+  /// preconditioner corrects for (preconditioner.h).
+  Eigen::MatrixXd kutta_columns;
+  std::vector<std::pair<int, int>> kutta_pairs;
 };
 
 /// Fills the system matrix *ctx.work (n x n, resized as needed) and returns the right-hand side.

@@ -81,10 +81,11 @@ Iteration bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::Ve
 
 void run_block_lu_bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::VectorXd& rhs,
                            const Eigen::VectorXd& remesh_rhs, const Eigen::VectorXd* guess,
-                           LinearSolution* out, SolveSummary& summary) {
+                           LinearSolution* out, SolveSummary& summary, const KuttaColumns& kutta) {
   const Eigen::Index n = A.rows();
   BlockLUPreconditioner M;
   M.set_blocks(block_lu_blocks(ctx));
+  M.add_kutta(kutta, ctx.threads);
   Eigen::VectorXd& mu = out->mu;
   mu = guess ? *guess : Eigen::VectorXd::Zero(n);
   const Iteration it = bicgstab(ctx, A, rhs, M, mu);
@@ -126,7 +127,7 @@ void run_diagonal_bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const E
 
 SolveSummary solve_linear(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::VectorXd& rhs,
                           const Eigen::VectorXd& remesh_rhs, const Eigen::VectorXd* guess,
-                          LinearSolution* out) {
+                          LinearSolution* out, const KuttaColumns& kutta) {
   SolveSummary summary;
   const auto t0 = Clock::now();
   Eigen::VectorXd& mu = out->mu;
@@ -139,7 +140,7 @@ SolveSummary solve_linear(const Context& ctx, const Eigen::MatrixXd& A, const Ei
     summary.iterations = 0;
     summary.converged = mu.allFinite();
   } else if (ctx.options.solver.preconditioner == Preconditioner::kBlockLU) {
-    run_block_lu_bicgstab(ctx, A, rhs, remesh_rhs, guess, out, summary);
+    run_block_lu_bicgstab(ctx, A, rhs, remesh_rhs, guess, out, summary, kutta);
   } else {
     run_diagonal_bicgstab(ctx, A, rhs, remesh_rhs, guess, out, summary);
   }

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 
 #include "engine.h"
+#include "preconditioner.h"
 #include "vortexd/panel/solver.h"
 
 namespace vortexd::panel::detail {
@@ -30,8 +31,10 @@ struct LinearSolution {
 /// non-finite mu), message (why not converged) and solve_seconds; the other fields are zero.
 /// BiCGSTAB with kBlockLU builds the caches' missing LU factors (block_lu_blocks). Never throws
 /// for a failed solve (converged = false).
+/// kutta: the Kutta columns of A (assembly.h), for the block-LU preconditioner's correction;
+/// empty: none.
 SolveSummary solve_linear(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::VectorXd& rhs,
                           const Eigen::VectorXd& remesh_rhs, const Eigen::VectorXd* guess,
-                          LinearSolution* out);
+                          LinearSolution* out, const KuttaColumns& kutta = {});
 
 }  // namespace vortexd::panel::detail

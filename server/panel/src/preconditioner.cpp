@@ -38,6 +38,60 @@ std::shared_ptr<BlockLU> factorize_block(const Eigen::MatrixXd& D, int threads) 
   return f;
 }
 
+void BlockLUPreconditioner::apply(const Eigen::VectorXd& b, Eigen::VectorXd& x,
+                                  int threads) const {
+  x.resize(b.size());
+  for (const Block& blk : blocks_) {
+    auto xb = x.segment(blk.begin, blk.size);
+    if (blk.inverse) multiply(*blk.inverse, b.segment(blk.begin, blk.size), xb, threads);
+    else xb = blk.lu->solve(b.segment(blk.begin, blk.size));
+    if (blk.upper.empty()) continue;
+    Eigen::VectorXd t(static_cast<Eigen::Index>(blk.upper.size()));
+    for (std::size_t q = 0; q < blk.upper.size(); ++q) t[q] = xb[blk.upper[q]] - xb[blk.lower[q]];
+    xb.noalias() -= blk.PU * blk.capacitance.solve(t);
+  }
+}
+
+void BlockLUPreconditioner::add_kutta(const KuttaColumns& kutta, int threads) {
+  if (!kutta.columns || !kutta.pairs || kutta.pairs->empty()) return;
+  for (Block& blk : blocks_) {
+    std::vector<int> columns;
+    blk.upper.clear();
+    blk.lower.clear();
+    for (std::size_t k = 0; k < kutta.pairs->size(); ++k) {
+      const auto [up, lo] = (*kutta.pairs)[k];
+      if (up < blk.begin || up >= blk.begin + blk.size || lo < blk.begin || lo >= blk.begin + blk.size)
+        continue;
+      columns.push_back(static_cast<int>(k));
+      blk.upper.push_back(up - blk.begin);
+      blk.lower.push_back(lo - blk.begin);
+    }
+    const auto k = static_cast<Eigen::Index>(columns.size());
+    if (k == 0) continue;
+    Eigen::MatrixXd U(blk.size, k);
+    for (Eigen::Index q = 0; q < k; ++q)
+      U.col(q) = kutta.columns->col(columns[q]).segment(blk.begin, blk.size);
+    blk.PU.resize(blk.size, k);
+    if (blk.inverse) {
+      // P U over fixed blocks of rows (as multiply), each a single-threaded product.
+      const Eigen::Index n = blk.size;
+      const Eigen::Index row_block = std::max<Eigen::Index>(1, (n + 1) / 2);
+      const int parts = static_cast<int>((n + row_block - 1) / row_block);
+#pragma omp parallel for schedule(static) if (threads > 1 && parts > 1) num_threads(threads)
+      for (int p = 0; p < parts; ++p) {
+        const Eigen::Index r0 = p * row_block, rows = std::min(row_block, n - r0);
+        blk.PU.middleRows(r0, rows).noalias() = blk.inverse->middleRows(r0, rows) * U;
+      }
+    } else {
+      blk.PU = blk.lu->solve(U);
+    }
+    Eigen::MatrixXd C = Eigen::MatrixXd::Identity(k, k);
+    for (Eigen::Index q = 0; q < k; ++q)
+      C.row(q) += blk.PU.row(blk.upper[q]) - blk.PU.row(blk.lower[q]);
+    blk.capacitance.compute(C);
+  }
+}
+
 std::vector<BlockLUPreconditioner::Block> block_lu_blocks(const Context& ctx) {
   std::vector<BlockLUPreconditioner::Block> blocks;
   const int nb = static_cast<int>(ctx.model.bodies().size());

@@ -176,7 +176,8 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
   const bool warm = state.solved && state.doublet.size() == n;
   detail::LinearSolution x;
   SolveSummary summary = detail::solve_linear(ctx, *ctx.work, system.rhs, remesh_rhs,
-                                              warm ? &state.doublet : nullptr, &x);
+                                              warm ? &state.doublet : nullptr, &x,
+                                              {&system.kutta_columns, &system.kutta_pairs});
   summary.wake_panels = static_cast<int>(wake.panels.size());
   summary.assembly_seconds = assembly_seconds;
   summary.solve_seconds = seconds_since(t1);
