@@ -57,17 +57,34 @@ std::size_t total_nodes(const panel::Body& body) {
   return n;
 }
 
-// Checks that a deformed shape is still a valid closed mesh (non-degenerate panels).
+// Checks that a deformed shape is still a valid mesh: finite nodes and non-degenerate panels,
+// with Surface::validate's criterion (area > 1e-10 diameter^2, the area of make_panel). The
+// topology (closed, manifold) was checked with the model and does not change with the nodes,
+// so the surface is not rebuilt: this runs at every steered step.
 void check_deformed(const panel::Body& body, const std::vector<std::vector<Vector3>>& nodes,
                     const std::string& field) {
   for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
-    try {
-      panel::Surface deformed = body.surfaces[s];
-      deformed.set_nodes(nodes[s]);
-      deformed.validate(/*require_closed=*/true);
-    } catch (const panel::GeometryError& e) {
-      invalid(field + ": the deformed surface '" + body.surfaces[s].name() + "' of body '" +
-              body.name + "' is invalid: " + e.what());
+    const panel::Surface& surface = body.surfaces[s];
+    const auto bad = [&](const std::string& what) {
+      invalid(field + ": the deformed surface '" + surface.name() + "' of body '" + body.name +
+              "' is invalid: surface '" + surface.name() + "': " + what);
+    };
+    const auto& x = nodes[s];
+    for (std::size_t v = 0; v < x.size(); ++v)
+      if (!x[v].allFinite()) bad("node " + std::to_string(v) + " is not finite");
+    for (std::size_t i = 0; i < surface.panel_count(); ++i) {
+      const auto& p = surface.panels()[i];
+      const int c = surface.corner_count(i);
+      const Vector3 normal_area =
+          c == 3 ? Vector3(0.5 * (x[p[1]] - x[p[0]]).cross(x[p[2]] - x[p[0]]))
+                 : Vector3(0.5 * (x[p[2]] - x[p[0]]).cross(x[p[3]] - x[p[1]]));
+      double d = 0.0;
+      for (int a = 0; a < c; ++a)
+        for (int b = a + 1; b < c; ++b) d = std::max(d, (x[p[a]] - x[p[b]]).norm());
+      const double area = normal_area.norm();
+      if (!(area > 1e-10 * d * d) || !(d > 0))
+        bad("panel " + std::to_string(i) + " is degenerate (area " + num(area) + " m^2, diameter " +
+            num(d) + " m)");
     }
   }
 }
@@ -658,16 +675,19 @@ std::size_t state_bytes(const panel::State& s) {
 }  // namespace
 
 void Session::publish() {
-  // The estimate: the workspace's per-body influence cache (doublet and source blocks and the LU
-  // of the doublet block, n_b^2 doubles each), the state and every checkpoint's state.
+  // The estimate: the workspace's caches (influence blocks, LU factors, mode tables, the system
+  // matrix: Workspace::memory_bytes), the state and every checkpoint's state.
   std::size_t bytes = state_bytes(now_.state);
   for (const auto& [cp, s] : checkpoints_) bytes += state_bytes(s.state);
   if (previous_) bytes += state_bytes(previous_->state);
+  // Before the first solve, what it will need: 3 n_b^2 doubles per body.
+  std::size_t expected = 0;
   const panel::Model& m = model();
   for (std::size_t b = 0; b < m.bodies().size(); ++b) {
     const auto nb = static_cast<std::size_t>(m.body_end(static_cast<int>(b)) - m.body_begin(static_cast<int>(b)));
-    bytes += 3 * nb * nb * sizeof(double);
+    expected += 3 * nb * nb * sizeof(double);
   }
+  bytes += std::max(expected, workspace_ ? workspace_->memory_bytes() : std::size_t{0});
   memory_bytes_.store(bytes);
   Info snapshot = info();
   std::lock_guard lock(published_mutex_);

@@ -522,18 +522,23 @@ TEST(Durability, FormatVersion1StoreContinuesAsAFreshReplay) {
   const v1::GetLoadsResponse state_old = old.loads(kSession), state_new = fresh.loads(id);
   ASSERT_EQ(state_old.fields_size(), 1);
   ASSERT_GT(state_old.wakes(0).strength_size(), 0);
-  EXPECT_EQ(approximately(state_old, state_new), "") << "the recovered state";
-  EXPECT_EQ(approximately(old.step(kSession, 3), fresh.step(id, 3)), "") << "the stored answer of the last step";
+  // The stored steps were computed when a deformed panel's triangle split followed its shape;
+  // it now keeps the rest shape's (Surface::diagonal), which moves this steered session's
+  // results by ~1e-8 relative: hence 1e-6 here, where the engine is the same the test is 1e-9.
+  constexpr double kSplit = 1e-6;
+  EXPECT_EQ(approximately(state_old, state_new, kSplit), "") << "the recovered state";
+  EXPECT_EQ(approximately(old.step(kSession, 3), fresh.step(id, 3), kSplit), "")
+      << "the stored answer of the last step";
 
   // It continues as the replay does.
   const v1::StepResponse next_old = old.step(kSession, 4), next_new = fresh.step(id, 4);
   EXPECT_EQ(next_old.step_index(), 5u);
-  EXPECT_EQ(approximately(next_old, next_new), "") << "the step after recovery";
-  EXPECT_EQ(approximately(old.loads(kSession), fresh.loads(id)), "") << "the state after it";
+  EXPECT_EQ(approximately(next_old, next_new, kSplit), "") << "the step after recovery";
+  EXPECT_EQ(approximately(old.loads(kSession), fresh.loads(id), kSplit), "") << "the state after it";
   const bool exact = bitwise(state_old, state_new) && bitwise(next_old, next_new);
   RecordProperty("bit_identical_to_the_replay", exact ? "yes" : "no");
   std::printf("[   INFO   ] the version-1 session is %s this build's replay\n",
-              exact ? "bit for bit" : "within 1e-9 of");
+              exact ? "bit for bit" : "within 1e-6 of");
 
   // Its checkpoint restores (the same step gives the same answer, bit for bit: same build,
   // same state), and the new fields work on the old session.

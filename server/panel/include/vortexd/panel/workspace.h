@@ -16,10 +16,12 @@
 // - Threading: a Workspace is used by one thread at a time (it is not synchronised). One Solver
 //   may serve many threads at once, each with a Workspace of its own.
 // - Movable, not copyable. A moved-from Workspace is empty: using it throws
-//   std::invalid_argument. Memory: about 3 n_b^2 doubles per body of n_b panels (four more for
-//   Marcov) plus n^2 for the system matrix, n the model's panel count.
+//   std::invalid_argument. Memory: about 4 n_b^2 doubles per body of n_b panels (four more for
+//   Marcov) plus n^2 for the system matrix, n the model's panel count; a body with a mode table
+//   (SolverOptions::mode_table_step) up to 256 MiB more (mode_table.h). memory_bytes() counts it.
 #pragma once
 
+#include <cstddef>
 #include <memory>
 
 #include "vortexd/panel/body.h"
@@ -45,6 +47,9 @@ class Workspace {
 
   /// The model this workspace was built for (nullptr once moved from).
   const Model* model() const;
+  /// Bytes held by the caches' matrices (self blocks, preconditioner factors, mode tables) and
+  /// the system matrix; 0 once moved from.
+  std::size_t memory_bytes() const;
 
  private:
   friend class Solver;
