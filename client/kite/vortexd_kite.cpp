@@ -199,6 +199,7 @@ std::unique_ptr<vortexd::client::LocalDaemon> start_local_daemon(Flags& f) {
   args.insert(args.end(), {"--solver-threads", std::to_string(threads)});
   vortexd::client::LocalDaemon::Options lo;
   lo.log_to_stderr = true;
+  lo.unix_socket = true;  // less latency per step than a localhost port (README, performance)
   auto local = std::make_unique<vortexd::client::LocalDaemon>(f.daemon_binary, args, lo);
   f.address = local->address();
   if (!f.quiet)

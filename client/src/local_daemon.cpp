@@ -117,7 +117,10 @@ LocalDaemon::LocalDaemon(std::string binary, std::vector<std::string> extra_args
   log_file_ = dir_ + "/vortexd.log";
 
   // Everything the child needs is prepared before fork(): after it, only async-signal-safe calls.
-  std::vector<std::string> args = {binary, "--listen", "127.0.0.1:0", "--port-file", port_file_};
+  if (options.unix_socket) socket_ = dir_ + "/vortexd.sock";
+  std::vector<std::string> args = {binary, "--listen",
+                                   socket_.empty() ? "127.0.0.1:0" : "unix:" + socket_,
+                                   "--port-file", port_file_};
   args.insert(args.end(), extra_args.begin(), extra_args.end());
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
@@ -140,7 +143,7 @@ LocalDaemon::LocalDaemon(std::string binary, std::vector<std::string> extra_args
                                  std::to_string(exit_status_) + ")");
       const int p = parse_port(read_file(port_file_));
       if (p != 0 && p == last) {
-        port_ = p;
+        port_ = socket_.empty() ? p : 0;  // a unix socket has no port (gRPC reports 1)
         break;
       }
       last = p;
@@ -163,6 +166,7 @@ LocalDaemon::LocalDaemon(std::string binary, std::vector<std::string> extra_args
         std::string("LocalDaemon(") + binary + "): " + e.what() + "\n--- log ---\n" + tail(log());
     remove_file(port_file_);
     remove_file(log_file_);
+    if (!socket_.empty()) remove_file(socket_);
     remove_dir(dir_);
     throw std::runtime_error(message);
   }
@@ -173,6 +177,7 @@ LocalDaemon::~LocalDaemon() {
   channel_.reset();
   remove_file(port_file_);
   remove_file(log_file_);
+  if (!socket_.empty()) remove_file(socket_);
   remove_dir(dir_);
 }
 

@@ -85,6 +85,8 @@ std::vector<std::string> TokenTable::owners() const {
 }
 
 bool is_loopback(const std::string& address) {
+  // A unix domain socket is reachable from this machine only (its file's permissions decide who).
+  if (address.rfind("unix:", 0) == 0 || address.rfind("unix-abstract:", 0) == 0) return true;
   std::string host = address;
   if (!host.empty() && host.front() == '[') {
     const auto close = host.find(']');

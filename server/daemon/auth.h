@@ -11,7 +11,8 @@
 //   The comparison reads every stored token in full (constant time in the token's bytes), so
 //   response times do not reveal how much of a guess was right.
 // - is_loopback(address): true when the host of host:port is localhost, 127.0.0.0/8 or ::1
-//   (bracketed or not). Any other host, including 0.0.0.0 and [::], is remote.
+//   (bracketed or not), and for unix: and unix-abstract: addresses (local by construction).
+//   Any other host, including 0.0.0.0 and [::], is remote.
 #pragma once
 
 #include <optional>

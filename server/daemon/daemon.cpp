@@ -38,6 +38,7 @@ bool read_file(const std::string& path, std::string* out) {
 
 /// The listening address with its port replaced by the one actually bound (for port 0).
 std::string bound_address(const std::string& address, int port) {
+  if (address.rfind("unix:", 0) == 0 || address.rfind("unix-abstract:", 0) == 0) return address;
   const auto colon = address.rfind(':');
   const auto bracket = address.rfind(']');
   if (colon == std::string::npos || (bracket != std::string::npos && bracket > colon)) return address;

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <cmath>
 #include <functional>
 #include <memory>
@@ -225,6 +226,29 @@ TEST_F(ClientTest, ExplicitClose) {
   EXPECT_TRUE(s.closed());
   EXPECT_FALSE(listed(*client_, id));
   EXPECT_NO_THROW(s.close());
+}
+
+// LocalDaemon::Options::unix_socket (what vortexd-kite's own daemon uses): the daemon listens on
+// a unix socket in LocalDaemon's private directory, the client library reaches it at address(),
+// and the directory is gone once the LocalDaemon is.
+TEST(LocalDaemonUnixSocket, ServesAndCleansUp) {
+  std::string dir;
+  {
+    vortexd::client::LocalDaemon::Options lo;
+    lo.unix_socket = true;
+    vortexd::client::LocalDaemon daemon(VORTEXD_DAEMON, {"--solver-threads", "1"}, lo);
+    const std::string address = daemon.address();
+    ASSERT_EQ(address.rfind("unix:/tmp/vortexd-daemon-", 0), 0u) << address;
+    EXPECT_EQ(daemon.port(), 0);
+    dir = address.substr(5, address.rfind('/') - 5);
+    EXPECT_TRUE(std::filesystem::exists(address.substr(5)));
+    ClientOptions o;
+    o.address = address;
+    Client client(o);
+    EXPECT_EQ(client.server_info().api(), "vortexd.v1");
+    EXPECT_EQ(daemon.stop(), 0);
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir)) << dir;
 }
 
 TEST(ClientDaemonDown, UnavailableAfterRetriesWithoutWaitingOutTheDeadline) {

@@ -222,7 +222,9 @@ TEST(Security, TokenFileAndLoopbackRules) {
     EXPECT_NE(std::string(e.what()).find("tokens.txt:2"), std::string::npos) << e.what();
   }
   using vortexd::daemon::is_loopback;
-  for (const char* a : {"127.0.0.1:50051", "localhost:1", "[::1]:5", "127.1.2.3:0", "::1"}) EXPECT_TRUE(is_loopback(a)) << a;
+  for (const char* a : {"127.0.0.1:50051", "localhost:1", "[::1]:5", "127.1.2.3:0", "::1",
+                        "unix:/tmp/d/vortexd.sock", "unix-abstract:vortexd"})
+    EXPECT_TRUE(is_loopback(a)) << a;
   for (const char* a : {"0.0.0.0:50051", "[::]:1", "10.0.0.1:5", "example.org:1", "127.0.0.1.evil:1",
                         "1127.0.0.1:1", "127.0.0.256:1", ":50051", "127.0.0:1"})
     EXPECT_FALSE(is_loopback(a)) << a;

@@ -3,6 +3,7 @@
 //
 // Contract
 // - The constructor fork/execs `<binary> --listen 127.0.0.1:0 --port-file <tmp>/port <args...>`
+//   (with Options::unix_socket, --listen unix:<tmp>/vortexd.sock)
 //   (stdout and stderr go to <tmp>/vortexd.log unless LocalDaemon::Options::log_to_stderr,
 //   stdin is /dev/null), waits at most `start_timeout` for the port file, connects an insecure
 //   channel to 127.0.0.1:PORT and waits at most `start_timeout` more for it to be ready. Any
@@ -40,6 +41,10 @@ class LocalDaemon {
   struct Options {
     std::chrono::milliseconds start_timeout{20000};
     bool log_to_stderr = false;  ///< inherit stderr (and stdout) instead of the log file
+    /// Listen on a unix domain socket in the private temporary directory (<tmp>/vortexd.sock)
+    /// instead of a localhost port: less latency per call (vortexd-kite's flight: about 5%
+    /// less wall time). port() is then 0 and address() "unix:<tmp>/vortexd.sock".
+    bool unix_socket = false;
   };
   LocalDaemon(std::string binary, std::vector<std::string> extra_args, Options options);
   LocalDaemon(std::string binary, std::vector<std::string> extra_args = {})
@@ -50,7 +55,9 @@ class LocalDaemon {
 
   int port() const { return port_; }
   pid_t pid() const { return pid_; }
-  std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+  std::string address() const {
+    return socket_.empty() ? "127.0.0.1:" + std::to_string(port_) : "unix:" + socket_;
+  }
   const std::shared_ptr<grpc::Channel>& channel() const { return channel_; }
 
   /// True while the child has not been reaped (and has not exited on its own).
@@ -68,7 +75,7 @@ class LocalDaemon {
   void kill_and_reap();
   bool reap(bool block);
 
-  std::string dir_, port_file_, log_file_;
+  std::string dir_, port_file_, log_file_, socket_;
   pid_t pid_ = -1;
   bool reaped_ = false;
   int exit_status_ = 0;  ///< see stop()
