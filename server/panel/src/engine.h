@@ -3,8 +3,9 @@
 // The engine is free functions over (model, options, workspace caches, state), each phase in a
 // file of its own:
 //   body_cache.*        per-body influence blocks, gradient weights, tangent frames
+//   mode_table.*        the self blocks of a one-mode body, interpolated in its amplitude
 //   assembly.*          sources, system matrix and right-hand side, remesh correction rhs
-//   preconditioner.*    the block-LU preconditioner of BiCGSTAB
+//   preconditioner.*    the block-LU preconditioner of BiCGSTAB, with its Kutta correction
 //   linear_solve.*      the BiCGSTAB / dense-LU solve (SolveSummary)
 //   surface_pressure.*  surface velocity, dmu/dt and pressure
 //   solver.cpp          Solver: checks, solve_steady, step, flow_velocity
