@@ -16,6 +16,8 @@
 #include "vortexd/kite/geometry.h"
 #include "vortexd/panel/loads.h"
 #include "vortexd/panel/solver.h"
+#include "vortexd/panel/wing.h"
+#include "vortexd/panel/workspace.h"
 
 namespace vk = vortexd::kite;
 namespace vp = vortexd::panel;
@@ -218,4 +220,37 @@ TEST(ModeTable, ExactLoadsAreSmoothInTheSteeringAmplitude) {
   std::printf("largest third difference of the force / |F|: h 0.01 %.3g, h 0.005 %.3g\n", d1, d2);
   EXPECT_LT(d2, 1e-5);
   EXPECT_GT(d1 / d2, 4.0);  // ~8 for a smooth function, ~1 across a jump
+}
+
+// A body too large for four table entries in the table's budget (more than 1448 panels) is
+// rebuilt exactly even with the table asked for: the same bits as without it. The table must not
+// multiply a large body's memory.
+TEST(ModeTable, LargeBodiesAreRebuiltExactly) {
+  vp::WingSpec spec;
+  spec.airfoil_panels = 40;
+  spec.spanwise_panels = 38;
+  const vp::Surface wing = vp::build_wing(spec);
+  ASSERT_GT(wing.panel_count(), 1448u);
+  std::vector<vp::Vector3> mode(wing.node_count());
+  for (std::size_t i = 0; i < mode.size(); ++i) mode[i] = vp::Vector3(0.0, 0.0, 0.05 * wing.nodes()[i].x());
+  vp::Body body{"wing", {wing}, {}, {{"bend", {mode}}}};
+  body.reference.area = 8.0;
+  auto model = std::make_shared<const vp::Model>(std::vector<vp::Body>{body});
+  std::vector<vp::Vector3> nodes = wing.nodes();
+  for (std::size_t i = 0; i < nodes.size(); ++i) nodes[i] += 0.37 * mode[i];
+  Eigen::VectorXd mu[2];
+  for (int k = 0; k < 2; ++k) {
+    vp::Options o;
+    o.solver.threads = 2;
+    o.solver.mode_table_step = k == 0 ? 0.0 : 0.05;
+    const vp::Solver solver(model, o);
+    vp::Workspace ws = solver.make_workspace();
+    vp::State s = solver.initial_state();
+    s.wind = vp::Vector3(20.0, 0.0, 2.0);
+    s.bodies[0].surface_nodes = {nodes};
+    ASSERT_TRUE(solver.solve_steady(ws, s).converged);
+    mu[k] = s.doublet;
+    if (k == 1) EXPECT_LT(ws.memory_bytes(), std::size_t{256} << 20);  // no table entries
+  }
+  EXPECT_EQ(mu[0], mu[1]);
 }

@@ -265,15 +265,18 @@ TEST(Phases, SolveLinearGivesTheSameSolutionWithLUAndBiCGSTAB) {
 // The preconditioner's Woodbury correction for the Kutta columns (preconditioner.h): applied to
 // the system matrix of bodies at their rest shape, M A is the identity on each body's own block
 // (to rounding), and BiCGSTAB needs fewer iterations with it than without.
+// The phases of a solve up to the assembled system (into the engine's work matrix).
+d::System assembled(const d::Context& ctx, const State& s) {
+  d::update_caches(ctx, s);
+  const d::World world = d::build_world(ctx, s);
+  return d::assemble(ctx, world, d::collect_wake(ctx, s), d::panel_sources(ctx, world, s).sigma);
+}
+
 TEST(Phases, KuttaCorrectionInvertsEachBodysBlock) {
   TwoBodies scene;
   Engine e(scene.model, scene.options);
   const d::Context ctx = e.ctx();
-  d::update_caches(ctx, scene.state);
-  const d::World world = d::build_world(ctx, scene.state);
-  const d::WakePanels wake = d::collect_wake(ctx, scene.state);
-  const d::Sources src = d::panel_sources(ctx, world, scene.state);
-  const d::System system = d::assemble(ctx, world, wake, src.sigma);
+  const d::System system = assembled(ctx, scene.state);
   ASSERT_FALSE(system.kutta_pairs.empty());
   d::BlockLUPreconditioner M;
   M.set_blocks(d::block_lu_blocks(ctx));

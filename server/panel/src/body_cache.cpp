@@ -186,7 +186,8 @@ void build_body_cache(const Context& ctx, std::size_t b, std::vector<std::vector
   for (std::size_t s = 0; s < body.surfaces.size(); ++s)
     c.rest = c.rest && nodes[s] == body.surfaces[s].nodes();
   c.nearest.reset();
-  if (!c.rest && ctx.options.solver.mode_table_step > 0)
+  const bool marcov = ctx.options.solver.surface_velocity == SurfaceVelocity::kMarcov;
+  if (!c.rest && ctx.options.solver.mode_table_step > 0 && mode_table_fits(panels.size(), marcov))
     if (const auto a = mode_amplitude(body, nodes))
       c.nearest = interpolate_self_blocks(ctx, b, *a, c.table, c);
   if (!c.nearest) build_self_blocks(ctx, body, panels, c.l, c.m, c);

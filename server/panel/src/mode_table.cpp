@@ -15,6 +15,11 @@ std::size_t SelfBlocks::bytes() const {
   return n;
 }
 
+bool mode_table_fits(std::size_t panels, bool marcov) {
+  const std::size_t per_entry = (marcov ? 8 : 4) * panels * panels * sizeof(double);
+  return panels > 0 && panels < (std::size_t{1} << 20) && 4 * per_entry <= kModeTableBytes;
+}
+
 std::optional<double> mode_amplitude(const Body& body,
                                      const std::vector<std::vector<Vector3>>& nodes) {
   if (body.modes.size() != 1 || nodes.size() != body.surfaces.size()) return std::nullopt;
@@ -71,7 +76,7 @@ std::shared_ptr<ModeTable::Entry> build_entry(const Context& ctx, const Body& bo
 void trim(ModeTable& table, const std::array<long, 4>& keep) {
   if (table.entries.empty()) return;
   const std::size_t each = table.entries.begin()->second->blocks.bytes() * 2;  // + its LU
-  const std::size_t most = std::max<std::size_t>(4, kModeTableBytes / std::max<std::size_t>(each, 1));
+  const std::size_t most = std::max<std::size_t>(4, kModeTableBytes / std::max<std::size_t>(each, 1));  // >= 4: mode_table_fits
   while (table.entries.size() > most) {
     auto oldest = table.entries.end();
     for (auto it = table.entries.begin(); it != table.entries.end(); ++it) {

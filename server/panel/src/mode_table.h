@@ -48,9 +48,14 @@ struct ModeTable {
   long clock = 0;
 };
 
-/// At most this many bytes of entries per body, but never fewer than the four an interpolation
-/// needs.
+/// At most this many bytes of entries per body (least recently used dropped first).
 constexpr std::size_t kModeTableBytes = std::size_t{256} << 20;
+
+/// True when the four entries an interpolation needs (D, S, the LU and inverse of D: 4 n^2
+/// doubles each, more for Marcov) fit in kModeTableBytes: n <= 1448 panels for Maskew, 1024
+/// for Marcov. A larger body is rebuilt exactly: the table is for small steered bodies, and it
+/// must not multiply a large one's memory.
+bool mode_table_fits(std::size_t panels, bool marcov);
 
 /// The amplitude a such that nodes = rest + a x mode of the body's only mode, within 1e-10 of
 /// the body's size; nullopt if the body has not exactly one mode or the shape is not of the family.

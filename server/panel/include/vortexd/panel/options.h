@@ -66,7 +66,8 @@ struct SolverOptions {
   /// blocks interpolated (cubic Lagrange, in a) between exact blocks at the amplitudes k x step,
   /// each built once on first use, and BiCGSTAB preconditioned with the LU of the nearest one.
   /// The blocks' error is O(step^4) (mode_table.h gives measured figures); results remain a pure
-  /// function of the state. Any other shape is rebuilt exactly.
+  /// function of the state. Any other shape, and a body of more than 1448 panels (1024 with
+  /// Marcov: four table entries must fit in 256 MiB), is rebuilt exactly.
   double mode_table_step = 0.0;
 };
 
