@@ -66,8 +66,11 @@ void check_deformed(const panel::Body& body, const std::vector<std::vector<Vecto
   for (std::size_t s = 0; s < body.surfaces.size(); ++s) {
     const panel::Surface& surface = body.surfaces[s];
     const auto bad = [&](const std::string& what) {
-      invalid(field + ": the deformed surface '" + surface.name() + "' of body '" + body.name +
-              "' is invalid: surface '" + surface.name() + "': " + what);
+      std::string message = field;
+      message += ": the deformed surface '" + surface.name() + "' of body '" + body.name;
+      message += "' is invalid: surface '" + surface.name() + "': ";
+      message += what;
+      invalid(message);
     };
     const auto& x = nodes[s];
     for (std::size_t v = 0; v < x.size(); ++v)
@@ -75,9 +78,9 @@ void check_deformed(const panel::Body& body, const std::vector<std::vector<Vecto
     for (std::size_t i = 0; i < surface.panel_count(); ++i) {
       const auto& p = surface.panels()[i];
       const int c = surface.corner_count(i);
-      const Vector3 normal_area =
-          c == 3 ? Vector3(0.5 * (x[p[1]] - x[p[0]]).cross(x[p[2]] - x[p[0]]))
-                 : Vector3(0.5 * (x[p[2]] - x[p[0]]).cross(x[p[3]] - x[p[1]]));
+      const Vector3 normal_area = c == 3
+                                      ? Vector3(0.5 * (x[p[1]] - x[p[0]]).cross(x[p[2]] - x[p[0]]))
+                                      : Vector3(0.5 * (x[p[2]] - x[p[0]]).cross(x[p[3]] - x[p[1]]));
       double d = 0.0;
       for (int a = 0; a < c; ++a)
         for (int b = a + 1; b < c; ++b) d = std::max(d, (x[p[a]] - x[p[b]]).norm());

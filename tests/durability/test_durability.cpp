@@ -534,7 +534,8 @@ TEST(Durability, FormatVersion1StoreContinuesAsAFreshReplay) {
   const v1::StepResponse next_old = old.step(kSession, 4), next_new = fresh.step(id, 4);
   EXPECT_EQ(next_old.step_index(), 5u);
   EXPECT_EQ(approximately(next_old, next_new, kSplit), "") << "the step after recovery";
-  EXPECT_EQ(approximately(old.loads(kSession), fresh.loads(id), kSplit), "") << "the state after it";
+  EXPECT_EQ(approximately(old.loads(kSession), fresh.loads(id), kSplit), "")
+      << "the state after it";
   const bool exact = bitwise(state_old, state_new) && bitwise(next_old, next_new);
   RecordProperty("bit_identical_to_the_replay", exact ? "yes" : "no");
   std::printf("[   INFO   ] the version-1 session is %s this build's replay\n",

@@ -90,8 +90,8 @@ double relative_error(const Loads& a, const Loads& exact) {
 }
 
 // Amplitudes over the steering range, none of them on a grid of step 0.05 or 0.1.
-const std::vector<double> kAmplitudes = {-0.97, -0.613, -0.31, -0.1234, 0.0371, 0.2718,
-                                         0.5, 0.777, 0.9913};
+const std::vector<double> kAmplitudes = {-0.97,  -0.613, -0.31, -0.1234, 0.0371,
+                                         0.2718, 0.5,    0.777, 0.9913};
 
 double worst_error(double step, double far_field_ratio) {
   const vp::Solver exact(kite_model(), options(0.0, far_field_ratio));
@@ -132,7 +132,8 @@ TEST(ModeTable, GridAmplitudesAreExact) {
   const vp::Solver exact(kite_model(), options(0.0));
   const vp::Solver table(kite_model(), options(0.05));
   vp::Workspace we = exact.make_workspace(), wt = table.make_workspace();
-  for (double u : {-0.5, 0.05, 0.35}) EXPECT_LT(relative_error(steady(table, wt, u), steady(exact, we, u)), 1e-9) << u;
+  for (double u : {-0.5, 0.05, 0.35})
+    EXPECT_LT(relative_error(steady(table, wt, u), steady(exact, we, u)), 1e-9) << u;
 }
 
 // The table is a cache: a fresh workspace and one that has visited many other shapes give the
@@ -213,7 +214,8 @@ TEST(ModeTable, ExactLoadsAreSmoothInTheSteeringAmplitude) {
     for (int k = -10; k <= 10; ++k) f.push_back(steady(exact, ws, h * k).force);
     double worst = 0.0;
     for (std::size_t k = 3; k < f.size(); ++k)
-      worst = std::max(worst, (f[k] - 3.0 * f[k - 1] + 3.0 * f[k - 2] - f[k - 3]).norm() / f[k].norm());
+      worst =
+          std::max(worst, (f[k] - 3.0 * f[k - 1] + 3.0 * f[k - 2] - f[k - 3]).norm() / f[k].norm());
     return worst;
   };
   const double d1 = third_difference(0.01), d2 = third_difference(0.005);
@@ -232,7 +234,8 @@ TEST(ModeTable, LargeBodiesAreRebuiltExactly) {
   const vp::Surface wing = vp::build_wing(spec);
   ASSERT_GT(wing.panel_count(), 1448u);
   std::vector<vp::Vector3> mode(wing.node_count());
-  for (std::size_t i = 0; i < mode.size(); ++i) mode[i] = vp::Vector3(0.0, 0.0, 0.05 * wing.nodes()[i].x());
+  for (std::size_t i = 0; i < mode.size(); ++i)
+    mode[i] = vp::Vector3(0.0, 0.0, 0.05 * wing.nodes()[i].x());
   vp::Body body{"wing", {wing}, {}, {{"bend", {mode}}}};
   body.reference.area = 8.0;
   auto model = std::make_shared<const vp::Model>(std::vector<vp::Body>{body});

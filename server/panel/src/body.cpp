@@ -1,8 +1,8 @@
 #include "vortexd/panel/body.h"
 
 #include <map>
-#include <string>
 #include <sstream>
+#include <string>
 
 namespace vortexd::panel {
 
@@ -59,8 +59,8 @@ Model::Model(std::vector<Body> bodies) : bodies_(std::move(bodies)) {
     body_end_[b] = g;
     for (std::size_t k = 0; k < body.modes.size(); ++k) {
       const Mode& mode = body.modes[k];
-      const std::string what = "body '" + body.name + "': mode " + std::to_string(k) + " ('" +
-                               mode.name + "')";
+      const std::string what =
+          "body '" + body.name + "': mode " + std::to_string(k) + " ('" + mode.name + "')";
       if (mode.displacement.size() != body.surfaces.size())
         throw GeometryError(what + ": has " + std::to_string(mode.displacement.size()) +
                             " surfaces' displacements, the body " +

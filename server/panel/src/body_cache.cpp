@@ -115,12 +115,13 @@ void update_caches(const Context& ctx, const State& state) {
   }
 }
 
-std::vector<PanelData> body_panels(const Body& body, const std::vector<std::vector<Vector3>>& nodes) {
+std::vector<PanelData> body_panels(const Body& body,
+                                   const std::vector<std::vector<Vector3>>& nodes) {
   std::vector<PanelData> panels;
   for (std::size_t s = 0; s < body.surfaces.size(); ++s)
     for (std::size_t i = 0; i < body.surfaces[s].panel_count(); ++i)
-      panels.push_back(panel_of(body.surfaces[s], nodes[s], static_cast<int>(i),
-                                Eigen::Isometry3d::Identity()));
+      panels.push_back(
+          panel_of(body.surfaces[s], nodes[s], static_cast<int>(i), Eigen::Isometry3d::Identity()));
   return panels;
 }
 

@@ -68,7 +68,8 @@ std::vector<Gradient> gradient_weights(const std::vector<std::vector<int>>& sten
                                        int threads);
 /// The body-frame panels of body b with the given nodes (one vector per surface), in the body's
 /// panel order.
-std::vector<PanelData> body_panels(const Body& body, const std::vector<std::vector<Vector3>>& nodes);
+std::vector<PanelData> body_panels(const Body& body,
+                                   const std::vector<std::vector<Vector3>>& nodes);
 /// Tangent frames of the panels: l along the first edge, projected onto the panel; m = n x l.
 void tangent_frames(const std::vector<PanelData>& panels, std::vector<Vector3>& l,
                     std::vector<Vector3>& m);

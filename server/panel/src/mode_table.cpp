@@ -66,8 +66,8 @@ std::shared_ptr<ModeTable::Entry> build_entry(const Context& ctx, const Body& bo
   tangent_frames(panels, l, m);
   auto e = std::make_shared<ModeTable::Entry>();
   build_self_blocks(ctx, body, panels, l, m, e->blocks);
-  for (const Eigen::MatrixXd* x : {&e->blocks.D, &e->blocks.S, &e->blocks.Vdl, &e->blocks.Vdm,
-                                   &e->blocks.Vsl, &e->blocks.Vsm})
+  for (const Eigen::MatrixXd* x :
+       {&e->blocks.D, &e->blocks.S, &e->blocks.Vdl, &e->blocks.Vdm, &e->blocks.Vsl, &e->blocks.Vsm})
     e->finite = e->finite && x->allFinite();
   return e;
 }
@@ -76,7 +76,8 @@ std::shared_ptr<ModeTable::Entry> build_entry(const Context& ctx, const Body& bo
 void trim(ModeTable& table, const std::array<long, 4>& keep) {
   if (table.entries.empty()) return;
   const std::size_t each = table.entries.begin()->second->blocks.bytes() * 2;  // + its LU
-  const std::size_t most = std::max<std::size_t>(4, kModeTableBytes / std::max<std::size_t>(each, 1));  // >= 4: mode_table_fits
+  const std::size_t most = std::max<std::size_t>(
+      4, kModeTableBytes / std::max<std::size_t>(each, 1));  // >= 4: mode_table_fits
   while (table.entries.size() > most) {
     auto oldest = table.entries.end();
     for (auto it = table.entries.begin(); it != table.entries.end(); ++it) {
@@ -101,10 +102,9 @@ std::shared_ptr<ModeTable::Entry> interpolate_self_blocks(const Context& ctx, st
   const double t = x - static_cast<double>(k0);
   // Cubic Lagrange weights of the grid points k0 - 1 .. k0 + 2 at k0 + t, t in [0, 1); at t = 0
   // exactly (0, 1, 0, 0).
-  const std::array<double, 4> w = {-t * (t - 1.0) * (t - 2.0) / 6.0,
-                                   (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
-                                   -(t + 1.0) * t * (t - 2.0) / 2.0,
-                                   (t + 1.0) * t * (t - 1.0) / 6.0};
+  const std::array<double, 4> w = {
+      -t * (t - 1.0) * (t - 2.0) / 6.0, (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
+      -(t + 1.0) * t * (t - 2.0) / 2.0, (t + 1.0) * t * (t - 1.0) / 6.0};
   const std::array<long, 4> k = {k0 - 1, k0, k0 + 1, k0 + 2};
   std::array<const SelfBlocks*, 4> e = {nullptr, nullptr, nullptr, nullptr};
   ++table.clock;
@@ -116,7 +116,7 @@ std::shared_ptr<ModeTable::Entry> interpolate_self_blocks(const Context& ctx, st
     entry->last_use = table.clock;
     e[i] = &entry->blocks;
   }
-  const std::shared_ptr<ModeTable::Entry> nearest = table.entries.at(t < 0.5 ? k0 : k0 + 1);
+  std::shared_ptr<ModeTable::Entry> nearest = table.entries.at(t < 0.5 ? k0 : k0 + 1);
   trim(table, k);
 
   // out = sum_i w_i e_i, column by column, the terms in a fixed order (skipping zero weights),

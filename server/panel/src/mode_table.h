@@ -40,8 +40,8 @@ struct SelfBlocks {
 struct ModeTable {
   struct Entry {
     SelfBlocks blocks;
-    bool finite = true;            ///< false if the grid shape gives non-finite blocks
-    std::shared_ptr<BlockLU> lu;   ///< LU of blocks.D, built on first use (preconditioner)
+    bool finite = true;           ///< false if the grid shape gives non-finite blocks
+    std::shared_ptr<BlockLU> lu;  ///< LU of blocks.D, built on first use (preconditioner)
     long last_use = 0;
   };
   std::map<long, std::shared_ptr<Entry>> entries;  ///< by grid index k

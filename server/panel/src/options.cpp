@@ -30,7 +30,8 @@ void Options::validate() const {
     bad(is("solver.far_field_ratio", solver.far_field_ratio) +
         ": must be >= 0 and finite (0 = exact)");
   if (!(solver.mode_table_step >= 0) || !std::isfinite(solver.mode_table_step))
-    bad(is("solver.mode_table_step", solver.mode_table_step) + ": must be >= 0 and finite (0 = off)");
+    bad(is("solver.mode_table_step", solver.mode_table_step) +
+        ": must be >= 0 and finite (0 = off)");
   if (solver.threads < 0) bad(is("solver.threads", solver.threads) + ": must be >= 0 (0 = all)");
   if (!(wake.row_length >= 0) || !std::isfinite(wake.row_length))
     bad(is("wake.row_length", wake.row_length) +

@@ -38,8 +38,7 @@ std::shared_ptr<BlockLU> factorize_block(const Eigen::MatrixXd& D, int threads) 
   return f;
 }
 
-void BlockLUPreconditioner::apply(const Eigen::VectorXd& b, Eigen::VectorXd& x,
-                                  int threads) const {
+void BlockLUPreconditioner::apply(const Eigen::VectorXd& b, Eigen::VectorXd& x, int threads) const {
   x.resize(b.size());
   for (const Block& blk : blocks_) {
     auto xb = x.segment(blk.begin, blk.size);
@@ -60,7 +59,8 @@ void BlockLUPreconditioner::add_kutta(const KuttaColumns& kutta, int threads) {
     blk.lower.clear();
     for (std::size_t k = 0; k < kutta.pairs->size(); ++k) {
       const auto [up, lo] = (*kutta.pairs)[k];
-      if (up < blk.begin || up >= blk.begin + blk.size || lo < blk.begin || lo >= blk.begin + blk.size)
+      if (up < blk.begin || up >= blk.begin + blk.size || lo < blk.begin ||
+          lo >= blk.begin + blk.size)
         continue;
       columns.push_back(static_cast<int>(k));
       blk.upper.push_back(up - blk.begin);

@@ -4,11 +4,12 @@
 // factorisation of a doublet block of that body alone (no wake, no other body), taken from its
 // BodyCache: the block of its current shape when the body is at its rest shape, else the block
 // of its rest shape (built once per Workspace), or, when its blocks come from its mode table
-// (mode_table.h), the block of the table's grid shape nearest to it. With one body the system differs from that block
-// by the Kutta columns (low rank) and, for a deformed body, by the deformation, so BiCGSTAB
-// converges in a handful of iterations instead of ~50 with Eigen's diagonal preconditioner; it
-// still converges to the same tolerance on the true matrix. Every factor is a pure function of
-// the model, the options and the state's shape, so results never depend on when it was built.
+// (mode_table.h), the block of the table's grid shape nearest to it. With one body the system
+// differs from that block by the Kutta columns (low rank) and, for a deformed body, by the
+// deformation, so BiCGSTAB converges in a handful of iterations instead of ~50 with Eigen's
+// diagonal preconditioner; it still converges to the same tolerance on the true matrix. Every
+// factor is a pure function of the model, the options and the state's shape, so results never
+// depend on when it was built.
 //
 // The Kutta columns (add_kutta): the system's block of a lifting body is D + U V^T, U its Kutta
 // columns (one per trailing-edge segment: the Kutta row's potential at the body's collocation

@@ -175,9 +175,9 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
   if (remesh && !remesh->empty() && previous) remesh_rhs = detail::remesh_rhs(ctx, world, *remesh);
   const bool warm = state.solved && state.doublet.size() == n;
   detail::LinearSolution x;
-  SolveSummary summary = detail::solve_linear(ctx, *ctx.work, system.rhs, remesh_rhs,
-                                              warm ? &state.doublet : nullptr, &x,
-                                              {&system.kutta_columns, &system.kutta_pairs});
+  SolveSummary summary =
+      detail::solve_linear(ctx, *ctx.work, system.rhs, remesh_rhs, warm ? &state.doublet : nullptr,
+                           &x, {&system.kutta_columns, &system.kutta_pairs});
   summary.wake_panels = static_cast<int>(wake.panels.size());
   summary.assembly_seconds = assembly_seconds;
   summary.solve_seconds = seconds_since(t1);

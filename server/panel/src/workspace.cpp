@@ -24,7 +24,9 @@ const Model* Workspace::model() const { return impl_ ? impl_->model.get() : null
 
 std::size_t Workspace::memory_bytes() const {
   if (!impl_) return 0;
-  const auto of = [](const Eigen::MatrixXd& m) { return static_cast<std::size_t>(m.size()) * sizeof(double); };
+  const auto of = [](const Eigen::MatrixXd& m) {
+    return static_cast<std::size_t>(m.size()) * sizeof(double);
+  };
   const auto lu = [&](const std::shared_ptr<detail::BlockLU>& f) {
     return f ? of(f->storage) + of(f->inverse) : std::size_t{0};
   };

@@ -16,8 +16,8 @@ struct WorkspaceImpl {
   std::shared_ptr<const Model> model;
   std::vector<BodyCache> cache;  ///< one per body
   Eigen::MatrixXd work;          ///< the system matrix, kept between solves
-  /// The options the caches were built with (far_field_ratio, surface_velocity, mode_table_step); caches built with others
-  /// are dropped before use (Solver::open).
+  /// The options the caches were built with (far_field_ratio, surface_velocity, mode_table_step);
+  /// caches built with others are dropped before use (Solver::open).
   double far_field_ratio = 0.0;
   SurfaceVelocity surface_velocity = SurfaceVelocity::kMaskew;
   double mode_table_step = 0.0;
