@@ -12,6 +12,7 @@ set(VORTEXD_PANEL_SOURCES
   src/vtk.cpp
   src/wake.cpp
   src/velocity_field.cpp
+  src/doublet_tree.cpp
   src/format.cpp
   src/options.cpp
   src/engine.cpp

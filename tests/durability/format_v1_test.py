@@ -2,8 +2,9 @@
 """Old store format: a data directory written by a daemon of record format version 1 (commit
 913e15e, before the deformation rates; tests/durability/make_v1_fixture.py made it) is recovered
 by this daemon, and its session continues as a fresh session that replays the fixture's calls in
-the same daemon: the loads of the next step agree to a relative 1e-9 (the old build's state and
-this build's replay differ at most in the last bits; a misread record by far more), the info
+the same daemon: the loads of the next step agree to a relative 1e-7 (the old build's state and
+this build's replay differ by what the engine changed since: the frozen wake's multipole tree,
+server/panel/src/doublet_tree.h, moves them by 3e-9; a misread record by far more), the info
 exactly. The in-process test Durability.FormatVersion1StoreContinuesAsAFreshReplay compares every
 panel field and the wake as well.
 
@@ -34,7 +35,7 @@ def force(response):
     return [f.x, f.y, f.z]
 
 
-def close(a, b, fraction=1e-9):
+def close(a, b, fraction=1e-7):
     scale = max(abs(x) for x in b)
     return all(abs(x - y) <= fraction * scale for x, y in zip(a, b))
 
@@ -108,7 +109,7 @@ def main():
         sup.stop()
         exact = got == force(want)
         print("format_v1_test: version-1 store recovered and continued as this build's replay ("
-              + ("bit for bit" if exact else "to 1e-9") + "); OK")
+              + ("bit for bit" if exact else "to 1e-7") + "); OK")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

@@ -9,6 +9,7 @@
 #include <sqlite3.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -412,12 +413,12 @@ namespace v1_fixture {
 constexpr const char* kSession = "s-1-3b28d1c34c756474";
 constexpr double kDt = 0.05;
 
-/// Exact except for doubles, which may differ by `fraction` of the larger (or 1e-12 absolute).
+/// Exact except for doubles, which may differ by `fraction` of the larger (or `margin` absolute).
 std::string approximately(const google::protobuf::Message& a, const google::protobuf::Message& b,
-                          double fraction = 1e-9) {
+                          double fraction = 1e-9, double margin = 1e-12) {
   google::protobuf::util::DefaultFieldComparator comparator;
   comparator.set_float_comparison(google::protobuf::util::DefaultFieldComparator::APPROXIMATE);
-  comparator.SetDefaultFractionAndMargin(fraction, 1e-12);
+  comparator.SetDefaultFractionAndMargin(fraction, margin);
   google::protobuf::util::MessageDifferencer d;
   d.set_field_comparator(&comparator);
   std::string report;
@@ -522,24 +523,32 @@ TEST(Durability, FormatVersion1StoreContinuesAsAFreshReplay) {
   const v1::GetLoadsResponse state_old = old.loads(kSession), state_new = fresh.loads(id);
   ASSERT_EQ(state_old.fields_size(), 1);
   ASSERT_GT(state_old.wakes(0).strength_size(), 0);
-  // The stored steps were computed when a deformed panel's triangle split followed its shape;
-  // it now keeps the rest shape's (Surface::diagonal), which moves this steered session's
-  // results by ~1e-8 relative: hence 1e-6 here, where the engine is the same the test is 1e-9.
-  constexpr double kSplit = 1e-6;
-  EXPECT_EQ(approximately(state_old, state_new, kSplit), "") << "the recovered state";
-  EXPECT_EQ(approximately(old.step(kSession, 3), fresh.step(id, 3), kSplit), "")
+  // The stored steps were computed by an older engine: a deformed panel's triangle split then
+  // followed its shape (now it keeps the rest shape's, Surface::diagonal), and the frozen wake
+  // rows were summed panel by panel (now through the multipole tree, doublet_tree.h, whose
+  // far-field error moves single doublets of this wing by up to 1.3e-6 relative, 1e-7 absolute,
+  // and the loads by 3e-9): hence 1e-5 here, or 1e-7 absolute for values near zero (a surface
+  // velocity component of 0.004 m/s moved by 5e-8); where the engine is the same the test is
+  // 1e-9.
+  // A value in the wrong place is caught at this tolerance (the negative control below); a
+  // double read as a float (6e-8 relative) is not, and is left to the bit-exact round trip of
+  // Durability.RecordRoundTripIsBitIdenticalAndEveryCorruptionIsDataLoss.
+  constexpr double kSplit = 1e-5, kSplitMargin = 1e-7;
+  EXPECT_EQ(approximately(state_old, state_new, kSplit, kSplitMargin), "") << "the recovered state";
+  EXPECT_EQ(approximately(old.step(kSession, 3), fresh.step(id, 3), kSplit, kSplitMargin), "")
       << "the stored answer of the last step";
 
   // It continues as the replay does.
   const v1::StepResponse next_old = old.step(kSession, 4), next_new = fresh.step(id, 4);
   EXPECT_EQ(next_old.step_index(), 5u);
-  EXPECT_EQ(approximately(next_old, next_new, kSplit), "") << "the step after recovery";
-  EXPECT_EQ(approximately(old.loads(kSession), fresh.loads(id), kSplit), "")
+  EXPECT_EQ(approximately(next_old, next_new, kSplit, kSplitMargin), "")
+      << "the step after recovery";
+  EXPECT_EQ(approximately(old.loads(kSession), fresh.loads(id), kSplit, kSplitMargin), "")
       << "the state after it";
   const bool exact = bitwise(state_old, state_new) && bitwise(next_old, next_new);
   RecordProperty("bit_identical_to_the_replay", exact ? "yes" : "no");
   std::printf("[   INFO   ] the version-1 session is %s this build's replay\n",
-              exact ? "bit for bit" : "within 1e-6 of");
+              exact ? "bit for bit" : "within 1e-5 of");
 
   // Its checkpoint restores (the same step gives the same answer, bit for bit: same build,
   // same state), and the new fields work on the old session.
@@ -549,7 +558,15 @@ TEST(Durability, FormatVersion1StoreContinuesAsAFreshReplay) {
   old.steer(kSession, 2.0, "mode_rates");
   EXPECT_NE(approximately(old.step(kSession, 4), next_old), "") << "a mode rate changes the loads";
 
-  // Negative control: one doublet of the state read as a float is caught.
+  // Negative controls: two doublets of the state in each other's place are caught at the
+  // tolerance of the replay comparison; one read as a float at the default 1e-9.
+  v1::GetLoadsResponse misplaced = state_new;
+  const double d7 = misplaced.fields(0).doublet(7), d8 = misplaced.fields(0).doublet(8);
+  ASSERT_GT(std::abs(d7 - d8), 1e-3 * std::max(std::abs(d7), std::abs(d8)));
+  misplaced.mutable_fields(0)->set_doublet(7, d8);
+  misplaced.mutable_fields(0)->set_doublet(8, d7);
+  EXPECT_NE(approximately(misplaced, state_new, kSplit, kSplitMargin), "")
+      << "the replay comparison misses a value in the wrong place";
   v1::GetLoadsResponse misread = state_new;
   const double d = misread.fields(0).doublet(7);
   ASSERT_NE(static_cast<double>(static_cast<float>(d)), d);

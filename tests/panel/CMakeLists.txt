@@ -20,9 +20,10 @@ set(VORTEXD_PANEL_TESTS
   test_workspace
   test_format
   test_influence_batch
+  test_doublet_tree
 )
 # Tests of the engine's internal phases include its internal headers.
-set(VORTEXD_PANEL_INTERNAL_TESTS test_phases test_influence_batch)
+set(VORTEXD_PANEL_INTERNAL_TESTS test_phases test_influence_batch test_doublet_tree)
 get_filename_component(_shared "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 foreach(t IN LISTS VORTEXD_PANEL_TESTS)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.cpp)

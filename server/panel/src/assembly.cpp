@@ -4,6 +4,7 @@
 #include <array>
 
 #include "body_cache.h"
+#include "doublet_tree.h"
 #include "influence_batch.h"
 
 namespace vortexd::panel::detail {
@@ -77,6 +78,7 @@ Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const Wak
   const int nb = static_cast<int>(ctx.model.bodies().size());
   Eigen::VectorXd wake_rhs = Eigen::VectorXd::Zero(n);
   const PointSet points = PointSet::centroids(world.panels);
+  const DoubletTree frozen_rows(wake, ffr);  // every wake row but the Kutta row
   for_each_chunk(n, ctx.threads, [&](int i0, int i1) {
     std::array<double, kChunk> r{}, s{}, d{};
     for (int b = 0; b < nb; ++b) {
@@ -92,15 +94,13 @@ Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const Wak
       }
     }
     for (std::size_t k = 0; k < wake.panels.size(); ++k) {
+      if (wake.kutta[k] < 0) continue;
       panel_potentials(wake.panels[k], points, i0, i1, ffr, nullptr, d.data());
-      if (wake.kutta[k] >= 0) {
-        for (int i = i0; i < i1; ++i) kutta_col(i, wake.kutta[k]) = d[i - i0];
-      } else {
-        const double mu = wake.strength[k];
-        for (int i = i0; i < i1; ++i) r[i - i0] -= d[i - i0] * mu;
-      }
+      for (int i = i0; i < i1; ++i) kutta_col(i, wake.kutta[k]) = d[i - i0];
     }
-    for (int i = i0; i < i1; ++i) wake_rhs[i] = r[i - i0];
+    std::array<double, kChunk> frozen{};
+    frozen_rows.add_potentials(points, i0, i1, frozen.data());
+    for (int i = i0; i < i1; ++i) wake_rhs[i] = r[i - i0] - frozen[i - i0];
   });
   wake_velocities(ctx, world, wake, system);
   return wake_rhs;

@@ -15,6 +15,12 @@ int thread_count(const Options& o) {
   return o.solver.threads > 0 ? o.solver.threads : std::max(1, omp_get_num_procs());
 }
 
+ThreadLimit::ThreadLimit(int threads) : saved_(omp_get_max_threads()) {
+  omp_set_num_threads(std::max(1, threads));
+}
+
+ThreadLimit::~ThreadLimit() { omp_set_num_threads(saved_); }
+
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -121,6 +127,8 @@ WakePanels collect_wake(const Context& ctx, const State& state) {
     const WakeTopology& topo = ctx.model.wakes()[w];
     const int nseg = static_cast<int>(topo.segment_slots.size());
     const double core = core_radius(ctx.options, topo);
+    if (wake.rows() > 0)
+      out.grids.push_back({static_cast<int>(out.strength.size()), wake.rows(), nseg});
     for (int r = 0; r < wake.rows(); ++r) {
       rows.push_back({w, r});
       for (int s = 0; s < nseg; ++s) {

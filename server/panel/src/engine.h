@@ -5,6 +5,7 @@
 //   body_cache.*        per-body influence blocks, gradient weights, tangent frames
 //   mode_table.*        the self blocks of a one-mode body, interpolated in its amplitude
 //   assembly.*          sources, system matrix and right-hand side, remesh correction rhs
+//   doublet_tree.*      the frozen wake's potential at the collocation points (multipoles)
 //   preconditioner.*    the block-LU preconditioner of BiCGSTAB, with its Kutta correction
 //   linear_solve.*      the BiCGSTAB / dense-LU solve (SolveSummary)
 //   surface_pressure.*  surface velocity, dmu/dt and pressure
@@ -40,6 +41,22 @@ struct Context {
 
 /// options.solver.threads, or every core for 0.
 int thread_count(const Options& options);
+
+/// Holds the calling thread's OpenMP thread limit (omp_get_max_threads) at `threads` for its
+/// lifetime and restores it after. Eigen threads its own matrix products over that limit when
+/// they run outside our parallel loops: unbounded, a one-thread solve ran Eigen's products on
+/// every core with busy-waiting workers (the kite on one solver thread: 8x slower). The limit is
+/// per calling thread, so concurrent sessions do not see each other's.
+class ThreadLimit {
+ public:
+  explicit ThreadLimit(int threads);
+  ~ThreadLimit();
+  ThreadLimit(const ThreadLimit&) = delete;
+  ThreadLimit& operator=(const ThreadLimit&) = delete;
+
+ private:
+  int saved_;
+};
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0);
@@ -105,6 +122,12 @@ struct WakePanels {
     int upper, lower;  ///< global panel indices of the trailing-edge pair
   };
   std::vector<Kutta> kutta_list;
+  /// The layout of each started wake in `panels`: rows x segments from `first` on, row-major
+  /// (panel first + r * segments + s); row 0 is the Kutta row.
+  struct Grid {
+    int first, rows, segments;
+  };
+  std::vector<Grid> grids;
 };
 
 WakePanels collect_wake(const Context& ctx, const State& state);
