@@ -29,6 +29,16 @@ using session::SessionError;
 /// The formatter of every number in a message (shortest round trip, panel/format.h).
 std::string num(double v) { return panel::format_number(v); }
 
+[[noreturn]] void invalid(const std::string& message);
+
+// A name or label of the request within its bound (convert.h: kMaxTextLength, kMaxLabelLength);
+// the message gives its length, never the text.
+void check_text(const std::string& text, const std::string& field, std::size_t max) {
+  if (text.size() > max)
+    invalid(field + ": " + std::to_string(text.size()) + " characters, at most " +
+            std::to_string(max));
+}
+
 [[noreturn]] void invalid(const std::string& message) {
   throw SessionError(Code::kInvalidArgument, message);
 }
@@ -334,6 +344,7 @@ SurfaceSummary body_surfaces(const v1::BodySpec& b, const std::string& path, Pan
   for (int j = 0; j < b.surfaces_size(); ++j) {
     const auto& s = b.surfaces(j);
     const std::string p = item(path + ".surfaces", j);
+    check_text(s.name(), p + ".name", kMaxTextLength);
     const std::string name = s.name().empty() ? "surface" + std::to_string(j) : s.name();
     switch (s.shape_case()) {
       case v1::SurfaceSpec::kWing: {
@@ -438,6 +449,7 @@ std::vector<session::Mode> body_modes(const v1::BodySpec& b, const std::string& 
     const auto& m = b.modes(k);
     const std::string mp = item(path + ".modes", k);
     if (m.name().empty()) invalid(mp + ".name is empty: every mode needs a name");
+    check_text(m.name(), mp + ".name", kMaxTextLength);
     if (!names.insert(m.name()).second) invalid(mp + ".name = '" + m.name() + "': duplicate mode name");
     session::Mode mode;
     mode.name = m.name();
@@ -453,6 +465,7 @@ std::vector<session::Mode> body_modes(const v1::BodySpec& b, const std::string& 
 session::BodySetup body(const v1::BodySpec& b, const std::string& path, PanelBudget& budget) {
   session::BodySetup out;
   if (b.name().empty()) invalid(path + ".name is empty: every body needs a name");
+  check_text(b.name(), path + ".name", kMaxTextLength);
   out.body.name = b.name();
   const SurfaceSummary summary = body_surfaces(b, path, budget, out.body.surfaces);
   reference_values(b.reference(), path + ".reference", summary.first_wing, out.body.reference);
@@ -492,6 +505,7 @@ panel::Options options(const v1::CreateSessionRequest& r) {
 
 session::SessionSetup to_setup(const v1::CreateSessionRequest& request, const session::Limits& limits) {
   session::SessionSetup setup;
+  check_text(request.label(), "label", kMaxLabelLength);
   setup.label = request.label();
   setup.options = options(request);
   if (request.bodies_size() == 0) invalid("bodies is empty: a session needs at least one body");
@@ -513,6 +527,7 @@ session::StateUpdate state_update(const google::protobuf::RepeatedPtrField<v1::B
     const std::string p = item("bodies", i);
     session::BodyUpdate bu;
     if (b.body().empty()) invalid(p + ".body is empty: name the body to update");
+    check_text(b.body(), p + ".body", kMaxTextLength);
     bu.body = b.body();
     if (b.has_position()) bu.position = vec(b.position(), p + ".position");
     if (b.has_attitude()) {
@@ -528,6 +543,7 @@ session::StateUpdate state_update(const google::protobuf::RepeatedPtrField<v1::B
       std::map<std::string, double> out;
       for (const auto& [name, value] : values) {
         if (name.empty()) invalid(field + ": a key is empty");
+        check_text(name, field + ": a key", kMaxTextLength);
         out[name] = finite(value, key(field, name));
       }
       return out;

@@ -30,6 +30,7 @@
 //   displacement (0, steering_scale * x_b, 0) with x_b = panel::chordwise_fractions().
 #pragma once
 
+#include <cstddef>
 #include <map>
 #include <string>
 #include <utility>
@@ -41,6 +42,13 @@
 namespace vortexd::daemon {
 
 namespace v1 = ::vortexd::v1;
+
+/// The longest name or id a request may carry (body, surface and mode names, mode keys of
+/// SetState, session and checkpoint ids; service.cpp checks the ids), and the longest session
+/// label, in bytes. Longer ones are INVALID_ARGUMENT naming the field and the length: two 40 MB
+/// labels once made every ListSessions answer too large.
+inline constexpr std::size_t kMaxTextLength = 256;
+inline constexpr std::size_t kMaxLabelLength = 4096;
 
 // ---- requests -> session / engine (throw session::SessionError) ---------------------------
 

@@ -1,6 +1,8 @@
 // DaemonOptions::validate() and limits(); see vortexd/daemon/daemon.h.
+#include <algorithm>
 #include <charconv>
 #include <string>
+#include <thread>
 
 #include "auth.h"
 #include "service.h"
@@ -63,6 +65,7 @@ void check_fields(const DaemonOptions& o, const Checker& c) {
   if (!o.replica_id.empty() && !valid_replica_id(o.replica_id))
     c.fail("replica_id", o.replica_id, "must be 1..63 characters of [a-z0-9-], starting and ending with [a-z0-9]");
   c.range("solver_threads", o.solver_threads, Bounds::solver_threads);
+  c.range("max_solver_threads", o.max_solver_threads, Bounds::max_solver_threads);
   c.range("max_sessions", o.max_sessions, Bounds::max_sessions);
   c.range("max_panels", o.max_panels, Bounds::max_panels);
   c.range("max_wake_panels", o.max_wake_panels, Bounds::max_wake_panels);
@@ -87,6 +90,11 @@ void check_rules(const DaemonOptions& o, const Checker& c) {
                             " (eviction without a store would lose sessions)";
   if (o.idle_evict_seconds > 0 && o.data_dir.empty()) c.fail("idle_evict_seconds", o.idle_evict_seconds, evict);
   if (o.max_memory_mb > 0 && o.data_dir.empty()) c.fail("max_memory_mb", o.max_memory_mb, evict);
+  if (o.solver_threads > o.effective_max_solver_threads())
+    c.fail("solver_threads", o.solver_threads,
+           "must be <= " + c("max_solver_threads") + " (" +
+               std::to_string(o.effective_max_solver_threads()) +
+               (o.max_solver_threads == 0 ? ", the machine's cores)" : ")"));
   if (!is_loopback(o.listen) && !(tls && !o.auth_tokens.empty()) && !o.allow_insecure_remote)
     c.fail("listen", o.listen,
            "refusing a non-loopback address without TLS (" + c("tls_cert") + "/" + c("tls_key") + ") and tokens (" +
@@ -101,6 +109,11 @@ void DaemonOptions::validate(Names names) const {
   check_rules(*this, c);
 }
 
+int DaemonOptions::effective_max_solver_threads() const {
+  if (max_solver_threads > 0) return max_solver_threads;
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
 session::Limits DaemonOptions::limits() const {
   session::Limits l;
   l.max_sessions = max_sessions;
@@ -109,6 +122,7 @@ session::Limits DaemonOptions::limits() const {
   l.max_saved_states = max_saved_states;
   l.max_message_bytes = max_message_bytes;
   l.solver_threads = solver_threads;
+  l.max_solver_threads = effective_max_solver_threads();
   l.max_sessions_per_owner = max_sessions_per_owner;
   return l;
 }

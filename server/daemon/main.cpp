@@ -69,6 +69,12 @@ void add_limit_flags(CLI::App& app, DaemonOptions& o) {
       ->check(range(Bounds::solver_threads))
       ->type_name("N")
       ->default_val(1);
+  app.add_option("--max-solver-threads", o.max_solver_threads,
+                 "Most solver threads a session may ask for (solver.threads); 0 = the machine's "
+                 "cores")
+      ->capture_default_str()
+      ->check(range(Bounds::max_solver_threads))
+      ->type_name("N");
   app.add_option("--max-sessions", o.max_sessions, "Maximum open sessions (sessions)")
       ->capture_default_str()
       ->check(range(Bounds::max_sessions))

@@ -85,6 +85,10 @@ grpc::Status handle(const char* method, const Caller& caller, std::string sessio
   }
   try {
     if (caller.auth_error) throw SessionError(Code::kUnauthenticated, *caller.auth_error);
+    if (session_id.size() > kMaxTextLength)
+      throw SessionError(Code::kInvalidArgument,
+                         "session_id: " + std::to_string(session_id.size()) +
+                             " characters, at most " + std::to_string(kMaxTextLength));
     body(session_id);
     bytes = response.ByteSizeLong();
     const auto max = static_cast<std::size_t>(std::max(limits.max_message_bytes, 0));
@@ -269,15 +273,39 @@ grpc::Status AerodynamicsService::ServerInfo(grpc::ServerContext* context, const
 
 grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::CreateSessionRequest& request,
                                          v1::CreateSessionResponse* response) {
-  return handle("CreateSession", c, "", *response, sessions_.limits(), options_.metrics, [&](std::string& sid) {
-    session::SessionSetup setup = to_setup(request, sessions_.limits());
-    const auto s = sessions_.create(std::move(setup), c.owner,
-                                    sessions_.durable() ? request.SerializeAsString() : std::string());
-    sid = external_id(s->id());
-    std::lock_guard lock(s->mutex());
-    to_proto(s->info(), response->mutable_session());
-    response->mutable_session()->set_session_id(sid);
-  });
+  return handle(
+      "CreateSession", c, "", *response, sessions_.limits(), options_.metrics,
+      [&](std::string& sid) {
+        // A call whose deadline has passed (or that its client cancelled) answers an error and
+        // must leave nothing behind: checked before the work and again after it, when the new
+        // session is closed before the error goes out. What remains is the moment between the last
+        // check and the answer reaching the client; an answer that arrives carries the id.
+        const auto gone = [&] { return c.context && c.context->IsCancelled(); };
+        if (gone())
+          throw SessionError(Code::kCancelled, "CreateSession cancelled before it started");
+        session::SessionSetup setup = to_setup(request, sessions_.limits());
+        const auto s =
+            sessions_.create(std::move(setup), c.owner,
+                             sessions_.durable() ? request.SerializeAsString() : std::string());
+        if (gone()) {
+          const std::string id = s->id();
+          try {
+            sessions_.close(id, c.owner);
+          } catch (const std::exception& e) {
+            spdlog::warn(
+                "method=CreateSession session={} event=close_after_cancel_failed error=\"{}\"",
+                token(external_id(id)), e.what());
+          }
+          throw SessionError(
+              Code::kCancelled,
+              "CreateSession cancelled (deadline passed) while the session was being "
+              "built: it was closed again, nothing is left");
+        }
+        sid = external_id(s->id());
+        std::lock_guard lock(s->mutex());
+        to_proto(s->info(), response->mutable_session());
+        response->mutable_session()->set_session_id(sid);
+      });
 }
 
 grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::SetStateRequest& request,
@@ -364,6 +392,10 @@ grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::RestoreState
     } else {
       if (request.checkpoint_id().empty())
         throw SessionError(Code::kInvalidArgument, "checkpoint_id is empty (or give before_step)");
+      if (request.checkpoint_id().size() > kMaxTextLength)
+        throw SessionError(Code::kInvalidArgument,
+                           "checkpoint_id: " + std::to_string(request.checkpoint_id().size()) +
+                               " characters, at most " + std::to_string(kMaxTextLength));
       s->restore(request.checkpoint_id(), request.discard());
     }
     to_proto(s->info(), response->mutable_session());

@@ -235,7 +235,8 @@ Session::Session(std::string id, SessionSetup setup, const Limits& limits)
     options.solver.threads = limits.solver_threads;
   if (options.solver.threads > limits.max_solver_threads)
     invalid("options: solver.threads = " + std::to_string(options.solver.threads) +
-            ": must be <= max_solver_threads = " + std::to_string(limits.max_solver_threads));
+            ": must be <= max_solver_threads = " + std::to_string(limits.max_solver_threads) +
+            " (the daemon's --max-solver-threads; by default the machine's cores)");
   try {
     options.validate();
   } catch (const std::invalid_argument& e) {
@@ -383,8 +384,17 @@ Session::Snapshot Session::updated(const StateUpdate& update) const {
   const panel::Model& m = model();
   Snapshot next = now_;
 
+  // Finite and within the engine's range (solver.h: kMaxPosition, kMaxSpeed,
+  // kMaxAngularVelocity), named as the request names it.
+  auto bounded = [](const Vector3& v, double limit, const std::string& name, const char* unit,
+                    const std::string& where) {
+    if (!v.allFinite()) invalid(name + " = " + vec(v) + ": must be finite" + where);
+    if (!(v.norm() <= limit))
+      invalid(name + " = " + vec(v) + ": magnitude " + num(v.norm()) + " " + unit +
+              " is beyond the engine's range of " + num(limit) + " " + unit + where);
+  };
   if (update.wind) {
-    if (!update.wind->allFinite()) invalid("wind = " + vec(*update.wind) + ": must be finite");
+    bounded(*update.wind, panel::kMaxSpeed, "wind", "m/s", "");
     next.state.wind = *update.wind;
   }
 
@@ -397,14 +407,24 @@ Session::Snapshot Session::updated(const StateUpdate& update) const {
     const std::vector<Mode>& modes = setups_[b].modes;
     panel::BodyState& bs = next.state.bodies[b];
 
-    auto finite = [&](const std::optional<Vector3>& v, const char* name) {
-      if (v && !v->allFinite())
-        invalid(field + "." + name + " = " + vec(*v) + ": must be finite (body '" + body.name +
-                "')");
+    const std::string where = " (body '" + body.name + "')";
+    auto check = [&](const std::optional<Vector3>& v, const char* name, double limit,
+                     const char* unit) {
+      if (v) bounded(*v, limit, field + "." + name, unit, where);
     };
-    finite(u.position, "position");
-    finite(u.velocity, "velocity");
-    finite(u.angular_velocity, "angular_velocity");
+    check(u.position, "position", panel::kMaxPosition, "m");
+    check(u.velocity, "velocity", panel::kMaxSpeed, "m/s");
+    check(u.angular_velocity, "angular_velocity", panel::kMaxAngularVelocity, "rad/s");
+    // Node velocities, given or from mode rates: the largest, named by the request's field.
+    auto check_nodes = [&](const std::vector<std::vector<Vector3>>& nodes, const std::string& name,
+                           double limit, const char* unit) {
+      for (std::size_t s = 0; s < nodes.size(); ++s)
+        for (std::size_t v = 0; v < nodes[s].size(); ++v)
+          if (!(nodes[s][v].norm() <= limit))
+            bounded(nodes[s][v], limit,
+                    name + " (surface " + std::to_string(s) + ", node " + std::to_string(v) + ")",
+                    unit, where);
+    };
     if (u.position) bs.pose.position = *u.position;
     if (u.velocity) bs.velocity = *u.velocity;
     if (u.angular_velocity) bs.angular_velocity = *u.angular_velocity;
@@ -424,8 +444,11 @@ Session::Snapshot Session::updated(const StateUpdate& update) const {
     if (!u.mode_amplitudes.empty()) {
       set_by_mode(u.mode_amplitudes, modes, body, field + ".mode_amplitudes", next.amplitudes[b]);
       bs.surface_nodes = mode_sum(body, modes, next.amplitudes[b], /*at_rest=*/true);
-      if (!bs.surface_nodes.empty())
+      if (!bs.surface_nodes.empty()) {
+        check_nodes(bs.surface_nodes, field + ".mode_amplitudes: the node position",
+                    panel::kMaxPosition, "m");
         check_deformed(body, bs.surface_nodes, field + ".mode_amplitudes");
+      }
     }
 
     if (!u.mode_rates.empty() && !u.node_velocities.empty())
@@ -434,12 +457,17 @@ Session::Snapshot Session::updated(const StateUpdate& update) const {
     if (!u.mode_rates.empty()) {
       set_by_mode(u.mode_rates, modes, body, field + ".mode_rates", next.rates[b]);
       bs.surface_node_velocities = mode_sum(body, modes, next.rates[b], /*at_rest=*/false);
+      check_nodes(bs.surface_node_velocities, field + ".mode_rates: the node velocity",
+                  panel::kMaxSpeed, "m/s");
     }
-    if (!u.node_velocities.empty())
+    if (!u.node_velocities.empty()) {
       bs.surface_node_velocities = per_surface(u.node_velocities, body, field + ".node_velocities");
+      check_nodes(bs.surface_node_velocities, field + ".node_velocities", panel::kMaxSpeed, "m/s");
+    }
 
     if (!u.node_positions.empty()) {
       std::vector<std::vector<Vector3>> nodes = per_surface(u.node_positions, body, field + ".node_positions");
+      check_nodes(nodes, field + ".node_positions", panel::kMaxPosition, "m");
       check_deformed(body, nodes, field + ".node_positions");
       bs.surface_nodes = std::move(nodes);
     }

@@ -8,4 +8,12 @@ if(TARGET vortexd AND TARGET vortexd_client)
   target_compile_definitions(test_security PRIVATE VORTEXD_DAEMON="$<TARGET_FILE:vortexd>")
   add_dependencies(test_security vortexd)
   gtest_discover_tests(test_security DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  # A hostile or careless client against the real binary (issue 12); about 5 s in all.
+  add_executable(test_hostile_client test_hostile_client.cpp
+                 ${PROJECT_SOURCE_DIR}/tests/service/daemon_fixture.cpp)
+  target_link_libraries(test_hostile_client PRIVATE vortexd::client GTest::gtest_main)
+  target_include_directories(test_hostile_client PRIVATE ${PROJECT_SOURCE_DIR}/tests/service)
+  target_compile_definitions(test_hostile_client PRIVATE VORTEXD_DAEMON="$<TARGET_FILE:vortexd>")
+  add_dependencies(test_hostile_client vortexd)
+  gtest_discover_tests(test_hostile_client DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endif()

@@ -88,6 +88,7 @@ std::map<std::string, Flag> flags_of(const DaemonOptions& o) {
       {"port-file", {o.port_file, {}}},
       {"threads", {i(o.threads), as_pair(Bounds::threads)}},
       {"solver-threads", {i(o.solver_threads), as_pair(Bounds::solver_threads)}},
+      {"max-solver-threads", {i(o.max_solver_threads), as_pair(Bounds::max_solver_threads)}},
       {"max-sessions", {i(o.max_sessions), as_pair(Bounds::max_sessions)}},
       {"max-panels", {i(o.max_panels), as_pair(Bounds::max_panels)}},
       {"max-wake-panels", {i(o.max_wake_panels), as_pair(Bounds::max_wake_panels)}},
@@ -99,9 +100,11 @@ std::map<std::string, Flag> flags_of(const DaemonOptions& o) {
       {"metrics-port-file", {o.metrics_port_file, {}}},
       {"data-dir", {o.data_dir, {}}},
       {"sync", {o.sync, {}}},
-      {"idle-evict-seconds", {o.idle_evict_seconds == 0 ? "0" : "?", as_pair(Bounds::idle_evict_seconds)}},
+      {"idle-evict-seconds",
+       {o.idle_evict_seconds == 0 ? "0" : "?", as_pair(Bounds::idle_evict_seconds)}},
       {"max-memory-mb", {i(o.max_memory_mb), as_pair(Bounds::max_memory_mb)}},
-      {"max-sessions-per-owner", {i(o.max_sessions_per_owner), as_pair(Bounds::max_sessions_per_owner)}},
+      {"max-sessions-per-owner",
+       {i(o.max_sessions_per_owner), as_pair(Bounds::max_sessions_per_owner)}},
       {"auth-tokens", {o.auth_tokens, {}}},
       {"tls-cert", {o.tls_cert, {}}},
       {"tls-key", {o.tls_key, {}}},
@@ -172,25 +175,33 @@ TEST(DaemonOptions, EveryNumericFieldOutOfRangeIsNamed) {
   };
   const std::vector<Numeric> fields = {
       {"threads", int_field(&DaemonOptions::threads), Bounds::threads.min, Bounds::threads.max},
-      {"drain_timeout", int_field(&DaemonOptions::drain_timeout), Bounds::drain_timeout.min, Bounds::drain_timeout.max},
-      {"solver_threads", int_field(&DaemonOptions::solver_threads), Bounds::solver_threads.min, Bounds::solver_threads.max},
-      {"max_sessions", int_field(&DaemonOptions::max_sessions), Bounds::max_sessions.min, Bounds::max_sessions.max},
-      {"max_panels", int_field(&DaemonOptions::max_panels), Bounds::max_panels.min, Bounds::max_panels.max},
+      {"drain_timeout", int_field(&DaemonOptions::drain_timeout), Bounds::drain_timeout.min,
+       Bounds::drain_timeout.max},
+      {"solver_threads", int_field(&DaemonOptions::solver_threads), Bounds::solver_threads.min,
+       Bounds::solver_threads.max},
+      {"max_solver_threads", int_field(&DaemonOptions::max_solver_threads),
+       Bounds::max_solver_threads.min, Bounds::max_solver_threads.max},
+      {"max_sessions", int_field(&DaemonOptions::max_sessions), Bounds::max_sessions.min,
+       Bounds::max_sessions.max},
+      {"max_panels", int_field(&DaemonOptions::max_panels), Bounds::max_panels.min,
+       Bounds::max_panels.max},
       {"max_wake_panels", int_field(&DaemonOptions::max_wake_panels), Bounds::max_wake_panels.min,
        Bounds::max_wake_panels.max},
-      {"max_saved_states", int_field(&DaemonOptions::max_saved_states), Bounds::max_saved_states.min,
-       Bounds::max_saved_states.max},
-      {"max_message_bytes", int_field(&DaemonOptions::max_message_bytes), Bounds::max_message_bytes.min,
-       Bounds::max_message_bytes.max},
-      {"max_sessions_per_owner", int_field(&DaemonOptions::max_sessions_per_owner), Bounds::max_sessions_per_owner.min,
-       Bounds::max_sessions_per_owner.max},
-      {"max_memory_mb", int_field(&DaemonOptions::max_memory_mb), Bounds::max_memory_mb.min, Bounds::max_memory_mb.max},
+      {"max_saved_states", int_field(&DaemonOptions::max_saved_states),
+       Bounds::max_saved_states.min, Bounds::max_saved_states.max},
+      {"max_message_bytes", int_field(&DaemonOptions::max_message_bytes),
+       Bounds::max_message_bytes.min, Bounds::max_message_bytes.max},
+      {"max_sessions_per_owner", int_field(&DaemonOptions::max_sessions_per_owner),
+       Bounds::max_sessions_per_owner.min, Bounds::max_sessions_per_owner.max},
+      {"max_memory_mb", int_field(&DaemonOptions::max_memory_mb), Bounds::max_memory_mb.min,
+       Bounds::max_memory_mb.max},
   };
   for (const auto& f : fields) {
     SCOPED_TRACE(f.field);
     const std::string rule = "must be in [" + std::to_string(f.min) + ", " + std::to_string(f.max) + "]";
     DaemonOptions o;
     o.data_dir = "/tmp/unused";  // max_memory_mb > 0 needs it
+    o.max_solver_threads = Bounds::max_solver_threads.max;  // solver_threads must not exceed it
     f.set(o, f.min);
     EXPECT_FALSE(invalid(o)) << "the minimum is accepted";
     f.set(o, f.max);

@@ -739,7 +739,7 @@ TEST_F(ServiceErrors, InvalidOptionsAreInvalidArgumentNamingTheField) {
   } cases[] = {
       {"options: density = -0.1234567891: must be > 0",
        [](v1::CreateSessionRequest& r) { r.set_density(-0.1234567891); }},
-      {"options: solver.tolerance = 2: must be in (0, 1)",
+      {"options: solver.tolerance = 2: must be in [1e-14, 1)",
        [](v1::CreateSessionRequest& r) { r.mutable_solver()->set_tolerance(2.0); }},
       {"options: wake.row_length = -1e-300: must be >= 0",
        [](v1::CreateSessionRequest& r) { r.mutable_wake()->set_row_length(-1e-300); }},
@@ -751,7 +751,7 @@ TEST_F(ServiceErrors, InvalidOptionsAreInvalidArgumentNamingTheField) {
        [](v1::CreateSessionRequest& r) {
          r.mutable_solver()->set_far_field_ratio(-std::numeric_limits<double>::infinity());
        }},
-      {"options: solver.threads = 5000: must be <= max_solver_threads = 1024",
+      {"options: solver.threads = 5000: must be <= max_solver_threads = ",
        [](v1::CreateSessionRequest& r) { r.mutable_solver()->set_threads(5000); }},
       // convert.cpp's own messages print with the same formatter
       {"bodies[0].reference.area = -0.1234567891: must be >= 0",

@@ -22,8 +22,10 @@ std::string is(const char* field, T value) {
 void Options::validate() const {
   if (!(density > 0) || !std::isfinite(density))
     bad(is("density", density) + ": must be > 0 and finite");
-  if (!(solver.tolerance > 0) || !(solver.tolerance < 1))
-    bad(is("solver.tolerance", solver.tolerance) + ": must be in (0, 1)");
+  // Below 1e-14 BiCGSTAB in double precision stalls at its rounding floor and every solve
+  // would fail (1e-300 made every Step INTERNAL): refuse it here.
+  if (!(solver.tolerance >= kMinTolerance) || !(solver.tolerance < 1))
+    bad(is("solver.tolerance", solver.tolerance) + ": must be in [1e-14, 1)");
   if (solver.max_iterations < 1)
     bad(is("solver.max_iterations", solver.max_iterations) + ": must be >= 1");
   if (!(solver.far_field_ratio >= 0) || !std::isfinite(solver.far_field_ratio))

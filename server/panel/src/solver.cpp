@@ -34,9 +34,18 @@ std::string num(T v) {
 
 // ---- checks ---------------------------------------------------------------------------------
 
-// Per-node arrays (shape, deformation velocity): empty, or one finite vector per node.
+// |v| <= limit (finite), else std::invalid_argument naming the field.
+void check_bound(const Vector3& v, double limit, const std::string& field, const char* unit) {
+  if (!v.allFinite()) bad(field + " is not finite");
+  if (!(v.norm() <= limit))
+    bad(field + ": magnitude " + num(v.norm()) + " " + unit + " is beyond the engine's range of " +
+        num(limit) + " " + unit + " (solver.h)");
+}
+
+// Per-node arrays (shape, deformation velocity): empty, or one finite vector per node, each
+// within `limit`.
 void check_per_node(const Body& body, const std::vector<std::vector<Vector3>>& per_surface,
-                    const std::string& field) {
+                    const std::string& field, double limit, const char* unit) {
   if (per_surface.empty()) return;
   if (per_surface.size() != body.surfaces.size())
     bad(field + ": expected " + num(body.surfaces.size()) + " surfaces, got " +
@@ -46,21 +55,21 @@ void check_per_node(const Body& body, const std::vector<std::vector<Vector3>>& p
       bad(field + "[" + num(s) + "]: expected " + num(body.surfaces[s].node_count()) +
           " nodes, got " + num(per_surface[s].size()));
     for (std::size_t v = 0; v < per_surface[s].size(); ++v)
-      if (!per_surface[s][v].allFinite())
-        bad(field + "[" + num(s) + "][" + num(v) + "] is not finite");
+      check_bound(per_surface[s][v], limit, field + "[" + num(s) + "][" + num(v) + "]", unit);
   }
 }
 
 void check_body(const Body& body, const BodyState& bs, std::size_t b) {
   const std::string name = "state.bodies[" + num(b) + "] ('" + body.name + "')";
-  if (!bs.pose.position.allFinite()) bad(name + ".pose.position is not finite");
+  check_bound(bs.pose.position, kMaxPosition, name + ".pose.position", "m");
   const double qn = bs.pose.attitude.coeffs().norm();
   if (!bs.pose.attitude.coeffs().allFinite() || !(qn > 1e-6))
     bad(name + ".pose.attitude is not a normalisable quaternion (norm " + num(qn) + ")");
-  if (!bs.velocity.allFinite()) bad(name + ".velocity is not finite");
-  if (!bs.angular_velocity.allFinite()) bad(name + ".angular_velocity is not finite");
-  check_per_node(body, bs.surface_nodes, name + ".surface_nodes");
-  check_per_node(body, bs.surface_node_velocities, name + ".surface_node_velocities");
+  check_bound(bs.velocity, kMaxSpeed, name + ".velocity", "m/s");
+  check_bound(bs.angular_velocity, kMaxAngularVelocity, name + ".angular_velocity", "rad/s");
+  check_per_node(body, bs.surface_nodes, name + ".surface_nodes", kMaxPosition, "m");
+  check_per_node(body, bs.surface_node_velocities, name + ".surface_node_velocities", kMaxSpeed,
+                 "m/s");
 }
 
 // The layout the engine indexes (wake.h, state.h): (rows + 1) x slots nodes, rows x segments
@@ -310,7 +319,7 @@ void Solver::check(const State& state) const {
     bad("state.wakes: expected " + num(model_->wakes().size()) + " wakes, got " +
         num(state.wakes.size()));
   if (!std::isfinite(state.time)) bad("state.time is not finite");
-  if (!state.wind.allFinite()) bad("state.wind is not finite");
+  check_bound(state.wind, kMaxSpeed, "state.wind", "m/s");
   for (std::size_t b = 0; b < bodies.size(); ++b) check_body(bodies[b], state.bodies[b], b);
   for (std::size_t w = 0; w < state.wakes.size(); ++w)
     check_wake(*model_, state.wakes[w], w, options_.wake.max_rows);
@@ -333,6 +342,7 @@ SolveSummary Solver::solve_steady(Workspace& workspace, State& state) const {
   check(state);
   detail::WorkspaceImpl& ws = open(workspace);
   const Context ctx{*model_, options_, ws.cache, detail::thread_count(options_), &ws.work};
+  const detail::ThreadLimit limit(ctx.threads);
   State next = state;
   next.wakes.resize(model_->wakes().size());
   for (std::size_t w = 0; w < model_->wakes().size(); ++w) {
@@ -369,6 +379,7 @@ SolveSummary Solver::step(Workspace& workspace, State& state, double dt,
         num(bound.row) + " m (max_step = " + num(bound.max_dt) + " s): take smaller steps");
   detail::WorkspaceImpl& ws = open(workspace);
   const Context ctx{*model_, options_, ws.cache, detail::thread_count(options_), &ws.work};
+  const detail::ThreadLimit limit(ctx.threads);
   const auto t0 = Clock::now();
   State next = state;
   next.wakes.resize(model_->wakes().size());
@@ -411,6 +422,7 @@ std::vector<Vector3> Solver::flow_velocity(Workspace& workspace, const State& st
   check(state);
   detail::WorkspaceImpl& ws = open(workspace);
   const Context ctx{*model_, options_, ws.cache, detail::thread_count(options_), &ws.work};
+  const detail::ThreadLimit limit(ctx.threads);
   detail::update_caches(ctx, state);
   const detail::World world = detail::build_world(ctx, state);
   const detail::WakePanels wake = detail::collect_wake(ctx, state);

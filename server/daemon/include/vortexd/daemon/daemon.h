@@ -54,6 +54,7 @@ struct Range {
 struct Bounds {
   static constexpr Range<int> threads{2, 100000};
   static constexpr Range<int> solver_threads{0, 1024};
+  static constexpr Range<int> max_solver_threads{0, 1024};
   static constexpr Range<int> max_sessions{1, 1 << 20};
   static constexpr Range<int> max_panels{1, 1 << 24};
   static constexpr Range<int> max_wake_panels{1, 1 << 28};
@@ -105,6 +106,12 @@ struct DaemonOptions {
   std::string replica_id;  ///< session ids become <replica_id>.<id>; "" = no prefix
   // Limits (session::Limits)
   int solver_threads = 1;  ///< default solver threads of a session whose options say 0; 0 = all cores
+  /// The most solver threads one session may ask for (solver.threads); 0 = the machine's cores.
+  /// More threads than cores only slow a solve down, and thousands make libgomp's thread
+  /// creation fail, which ends the process: CreateSession refuses them (INVALID_ARGUMENT).
+  int max_solver_threads = 0;
+  /// max_solver_threads with 0 resolved to the machine's cores (at least 1).
+  int effective_max_solver_threads() const;
   int max_sessions = session::Limits{}.max_sessions;
   int max_panels = session::Limits{}.max_panels_per_session;
   int max_wake_panels = session::Limits{}.max_wake_panels;

@@ -10,6 +10,9 @@
 
 namespace vortexd::panel {
 
+/// The smallest accepted SolverOptions::tolerance: below it double precision cannot converge.
+inline constexpr double kMinTolerance = 1e-14;
+
 enum class LinearSolver {
   /// Eigen BiCGSTAB with SolverOptions::preconditioner (block LU by default), warm-started from
   /// the state's doublets (the last solution) when it has them.
@@ -50,7 +53,7 @@ enum class WakeMode {
 
 struct SolverOptions {
   LinearSolver linear_solver = LinearSolver::kBiCGSTAB;
-  double tolerance = 1e-10;    ///< BiCGSTAB relative residual (paper, Table 3)
+  double tolerance = 1e-10;    ///< BiCGSTAB relative residual (paper, Table 3), >= kMinTolerance
   int max_iterations = 20000;  ///< BiCGSTAB (paper, Table 3)
   Preconditioner preconditioner = Preconditioner::kBlockLU;  ///< for BiCGSTAB
   /// Beyond this many panel diameters from a panel's centroid, its potentials are the multipole

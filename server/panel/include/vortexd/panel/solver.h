@@ -89,6 +89,16 @@ struct SolveSummary {
 /// max_step() bounds the kinematic travel of a step to this many wake rows (see there).
 inline constexpr double kMaxStepTravelRows = 10000;
 
+/// The range of a state that the engine computes (check() refuses the rest, naming the field).
+/// Positions (a body's pose, W; its nodes, B) within 1000 km of the origin: there double
+/// precision still resolves 1e-10 m, so loads do not depend on where the body is (at 1e12 m
+/// they were 1.5% off, at 1e20 m zero). Speeds (wind, body velocity, node velocities) up to
+/// 10 km/s and angular velocities up to 10^4 rad/s: far beyond the incompressible flow the
+/// method models, and far below what overflows (1e300 gave NaN loads).
+inline constexpr double kMaxPosition = 1e6;         ///< m
+inline constexpr double kMaxSpeed = 1e4;            ///< m/s
+inline constexpr double kMaxAngularVelocity = 1e4;  ///< rad/s
+
 class Solver {
  public:
   /// Validates the options (std::invalid_argument); a null model is std::invalid_argument.
