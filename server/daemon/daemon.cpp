@@ -168,7 +168,12 @@ void Daemon::Impl::start_server() {
 
   grpc::ServerBuilder builder;
   grpc::ResourceQuota quota("vortexd");
-  quota.SetMaxThreads(options.threads);
+  quota.SetMaxThreads(options.effective_threads());
+  if (options.effective_threads() < options.max_sessions + 2)
+    spdlog::warn(
+        "event=threads_below_sessions threads={} max_sessions={} detail=\"with a call in "
+        "flight on every session, calls beyond the threads are RESOURCE_EXHAUSTED\"",
+        options.effective_threads(), options.max_sessions);
   builder.SetResourceQuota(quota);
   // No SO_REUSEPORT: a second daemon on a port in use must fail, not share the port.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
@@ -205,10 +210,11 @@ void Daemon::Impl::announce() {
       "event=listening version={} address={} port={} threads={} solver_threads={} max_sessions={} "
       "max_panels={} max_wake_panels={} max_saved_states={} max_message_bytes={} log_level={} "
       "drain_timeout_s={} replica={} data_dir={} sync={} tls={} mtls={} auth={}",
-      version(), address, port, o.threads, o.solver_threads, o.max_sessions, o.max_panels, o.max_wake_panels,
-      o.max_saved_states, o.max_message_bytes, o.log_level, o.drain_timeout,
-      o.replica_id.empty() ? std::string("-") : o.replica_id, o.data_dir.empty() ? std::string("-") : o.data_dir,
-      o.sync, !o.tls_cert.empty(), !o.tls_client_ca.empty(), tokens != nullptr);
+      version(), address, port, o.effective_threads(), o.solver_threads, o.max_sessions,
+      o.max_panels, o.max_wake_panels, o.max_saved_states, o.max_message_bytes, o.log_level,
+      o.drain_timeout, o.replica_id.empty() ? std::string("-") : o.replica_id,
+      o.data_dir.empty() ? std::string("-") : o.data_dir, o.sync, !o.tls_cert.empty(),
+      !o.tls_client_ca.empty(), tokens != nullptr);
   // Serving: tell systemd (no-op without NOTIFY_SOCKET).
   if (systemd.enabled()) {
     const bool sent = systemd.notify("READY=1\nSTATUS=serving on " + address);

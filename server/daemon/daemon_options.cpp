@@ -1,6 +1,8 @@
 // DaemonOptions::validate() and limits(); see vortexd/daemon/daemon.h.
 #include <algorithm>
 #include <charconv>
+#include <cstdlib>
+#include <fstream>
 #include <string>
 #include <thread>
 
@@ -66,6 +68,7 @@ void check_fields(const DaemonOptions& o, const Checker& c) {
     c.fail("replica_id", o.replica_id, "must be 1..63 characters of [a-z0-9-], starting and ending with [a-z0-9]");
   c.range("solver_threads", o.solver_threads, Bounds::solver_threads);
   c.range("max_solver_threads", o.max_solver_threads, Bounds::max_solver_threads);
+  c.range("max_session_memory_mb", o.max_session_memory_mb, Bounds::max_session_memory_mb);
   c.range("max_sessions", o.max_sessions, Bounds::max_sessions);
   c.range("max_panels", o.max_panels, Bounds::max_panels);
   c.range("max_wake_panels", o.max_wake_panels, Bounds::max_wake_panels);
@@ -90,6 +93,10 @@ void check_rules(const DaemonOptions& o, const Checker& c) {
                             " (eviction without a store would lose sessions)";
   if (o.idle_evict_seconds > 0 && o.data_dir.empty()) c.fail("idle_evict_seconds", o.idle_evict_seconds, evict);
   if (o.max_memory_mb > 0 && o.data_dir.empty()) c.fail("max_memory_mb", o.max_memory_mb, evict);
+  if (o.threads == 1)
+    c.fail("threads", o.threads,
+           "must be 0 (2 x " + c("max_sessions") + " + " +
+               std::to_string(DaemonOptions::kThreadHeadroom) + ") or >= 2");
   if (o.solver_threads > o.effective_max_solver_threads())
     c.fail("solver_threads", o.solver_threads,
            "must be <= " + c("max_solver_threads") + " (" +
@@ -109,6 +116,45 @@ void DaemonOptions::validate(Names names) const {
   check_rules(*this, c);
 }
 
+namespace {
+
+// The memory this process may use, bytes: the cgroup (v2) limit if it has one, else MemTotal;
+// 0 if neither can be read.
+std::size_t machine_memory_bytes() {
+  std::size_t total = 0;
+  if (std::ifstream meminfo("/proc/meminfo"); meminfo) {
+    std::string key, unit;
+    std::size_t kb = 0;
+    while (meminfo >> key >> kb >> unit)
+      if (key == "MemTotal:") {
+        total = kb * 1024;
+        break;
+      }
+  }
+  if (std::ifstream cg("/sys/fs/cgroup/memory.max"); cg) {
+    std::string v;
+    cg >> v;
+    if (!v.empty() && v != "max") {
+      const std::size_t limit = std::strtoull(v.c_str(), nullptr, 10);
+      if (limit > 0 && (total == 0 || limit < total)) total = limit;
+    }
+  }
+  return total;
+}
+
+}  // namespace
+
+std::size_t DaemonOptions::effective_max_session_bytes() const {
+  if (max_session_memory_mb > 0) return static_cast<std::size_t>(max_session_memory_mb) << 20;
+  return machine_memory_bytes() / 4 * 3;
+}
+
+int DaemonOptions::effective_threads() const {
+  if (threads > 0) return threads;
+  return static_cast<int>(
+      std::min<long long>(2LL * max_sessions + kThreadHeadroom, Bounds::threads.max));
+}
+
 int DaemonOptions::effective_max_solver_threads() const {
   if (max_solver_threads > 0) return max_solver_threads;
   return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
@@ -123,6 +169,7 @@ session::Limits DaemonOptions::limits() const {
   l.max_message_bytes = max_message_bytes;
   l.solver_threads = solver_threads;
   l.max_solver_threads = effective_max_solver_threads();
+  l.max_session_bytes = effective_max_session_bytes();
   l.max_sessions_per_owner = max_sessions_per_owner;
   return l;
 }

@@ -56,7 +56,7 @@ void add_network_flags(CLI::App& app, DaemonOptions& o) {
       ->type_name("PATH");
   app.add_option("--threads", o.threads,
                  "Maximum gRPC server threads (threads) for calls in flight plus the pollers; "
-                 "calls beyond it are RESOURCE_EXHAUSTED; >= 2")
+                 "calls beyond it are RESOURCE_EXHAUSTED; 0 = 2 x max-sessions + 16, else >= 2")
       ->capture_default_str()
       ->check(range(Bounds::threads))
       ->type_name("N");
@@ -75,6 +75,12 @@ void add_limit_flags(CLI::App& app, DaemonOptions& o) {
       ->capture_default_str()
       ->check(range(Bounds::max_solver_threads))
       ->type_name("N");
+  app.add_option("--max-session-memory-mb", o.max_session_memory_mb,
+                 "Most memory one session may need at its largest, MiB (CreateSession refuses a "
+                 "bigger one); 0 = three quarters of the machine's memory or cgroup limit")
+      ->capture_default_str()
+      ->check(range(Bounds::max_session_memory_mb))
+      ->type_name("MB");
   app.add_option("--max-sessions", o.max_sessions, "Maximum open sessions (sessions)")
       ->capture_default_str()
       ->check(range(Bounds::max_sessions))

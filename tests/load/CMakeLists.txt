@@ -8,4 +8,10 @@ if(TARGET vortexd AND TARGET vortexd_client)
   add_dependencies(load_test vortexd)
   add_test(NAME Load.Kite32Clients COMMAND load_test --clients 32 --seconds 10 --vortexd $<TARGET_FILE:vortexd>)
   set_tests_properties(Load.Kite32Clients PROPERTIES TIMEOUT 300 RUN_SERIAL ON)
+  # 64 clients, each with a Step in flight, against a daemon with every limit at its default
+  # (64 sessions, threads = 2 x max-sessions + 16): zero errors (issue 12: 113 spurious
+  # RESOURCE_EXHAUSTED per 6,400 steps when both defaults were 64).
+  add_test(NAME Load.Kite64ClientsAtTheDefaults
+           COMMAND load_test --clients 64 --seconds 10 --defaults 1 --vortexd $<TARGET_FILE:vortexd>)
+  set_tests_properties(Load.Kite64ClientsAtTheDefaults PROPERTIES TIMEOUT 300 RUN_SERIAL ON)
 endif()

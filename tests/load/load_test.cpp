@@ -7,9 +7,11 @@
 // number of errors; exit 1 on any error (the test's only assertion: zero errors under load).
 //
 // Usage: load_test [--clients 32] [--seconds 10] [--address HOST:PORT | --vortexd BIN]
-//                  [--data-dir DIR] [--token T]
+//                  [--data-dir DIR] [--token T] [--defaults 1]
 // Without --address it starts BIN (default: the vortexd next to this program) on a free port
-// with --solver-threads 1 (and --data-dir DIR, to measure with persistence).
+// with --solver-threads 1 and --max-sessions clients + 4 (and --data-dir DIR, to measure with
+// persistence); with --defaults 1 with no limit flags at all (the daemon's defaults: 64
+// sessions, threads 2 x max-sessions + 16, one solver thread per session).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -48,6 +50,7 @@ int main(int argc, char** argv) {
   int clients = 32;
   double seconds = 10;
   std::string address, binary, data_dir, token;
+  bool defaults = false;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--clients") clients = std::stoi(v);
@@ -56,6 +59,7 @@ int main(int argc, char** argv) {
     else if (a == "--vortexd") binary = v;
     else if (a == "--data-dir") data_dir = v;
     else if (a == "--token") token = v;
+    else if (a == "--defaults") defaults = v == "1";
     else {
       std::fprintf(stderr, "load_test: unknown flag %s\n", a.c_str());
       return 2;
@@ -63,8 +67,10 @@ int main(int argc, char** argv) {
   }
   std::unique_ptr<vortexd::client::LocalDaemon> daemon;
   if (address.empty()) {
-    std::vector<std::string> args = {"--solver-threads", "1", "--max-sessions", std::to_string(clients + 4),
-                                     "--log-level", "warn"};
+    std::vector<std::string> args = {"--log-level", "warn"};
+    if (!defaults)
+      args.insert(args.end(),
+                  {"--solver-threads", "1", "--max-sessions", std::to_string(clients + 4)});
     if (!data_dir.empty()) args.insert(args.end(), {"--data-dir", data_dir});
     daemon = std::make_unique<vortexd::client::LocalDaemon>(
         binary.empty() ? vortexd::client::LocalDaemon::sibling_binary() : binary, args);

@@ -70,6 +70,7 @@ vd::WakePanels make_sheet(int rows, int segments, double span = 9.0, double row 
 std::vector<Vector3> cloud(std::mt19937& rng, int n) {
   std::uniform_real_distribution<double> x(-0.5, 3.2), y(-4.5, 4.5), z(-1.0, 1.0);
   std::vector<Vector3> p;
+  p.reserve(static_cast<std::size_t>(n) + 8);
   for (int i = 0; i < n; ++i) p.emplace_back(x(rng), y(rng), z(rng));
   for (int i = 0; i < 8; ++i) p.emplace_back(8.0 + 2.0 * i, 6.0, 1.5);
   return p;
@@ -122,6 +123,7 @@ TEST(DoubletTree, OnePanelsExpansionIsItsFarField) {
   // the per-panel far field of influence.cpp (same formula, other rounding).
   const vd::WakePanels w = make_sheet(2, 1, 1.0, 0.7);
   std::vector<Vector3> far;
+  far.reserve(12);
   for (int i = 0; i < 12; ++i)
     far.emplace_back(3.8 + 12.0 * std::cos(0.5 * i), 9.0 * std::sin(0.5 * i), 2.0 - 0.3 * i);
   const Result r = evaluate(w, far, 5.0, 1);
@@ -144,9 +146,10 @@ TEST(DoubletTree, MatchesThePanelByPanelSumToTheFarFieldsAccuracy) {
   const double scale = max_abs(r5.direct);
   const double e5 = max_diff(r5.tree, r5.direct) / scale;
   const double e10 = max_diff(r10.tree, r10.direct) / scale;
-  std::printf("tree vs panel by panel, max error / max potential: ratio 5: %.3g (%d expansions, "
-              "%d panels), ratio 10: %.3g (%d expansions, %d panels)\n",
-              e5, r5.expansions, r5.panels, e10, r10.expansions, r10.panels);
+  std::printf(
+      "tree vs panel by panel, max error / max potential: ratio 5: %.3g (%d expansions, "
+      "%d panels), ratio 10: %.3g (%d expansions, %d panels)\n",
+      e5, r5.expansions, r5.panels, e10, r10.expansions, r10.panels);
   EXPECT_LT(e5, 2e-4);
   EXPECT_LT(e10, e5);  // converges as the ratio grows
   EXPECT_GT(e5, 0.0);  // the expansions are approximations: a zero error means none ran
@@ -170,12 +173,12 @@ TEST(DoubletTree, MovesWithTheScene) {
   t.rotate(Eigen::AngleAxisd(0.7, Vector3(0.3, -0.5, 0.8).normalized()));
   t.pretranslate(Vector3(120.0, -40.0, 35.0));
   std::vector<Vector3> moved;
+  moved.reserve(points.size());
   for (const auto& p : points) moved.push_back(t * p);
   const Result r = evaluate(make_sheet(30, 18, 9.0, 0.5, t), moved, 5.0);
   EXPECT_EQ(r.expansions, base.expansions);
   EXPECT_EQ(r.panels, base.panels);
   EXPECT_LT(max_diff(r.tree, base.tree), 1e-9 * max_abs(base.tree));
-
 }
 
 TEST(DoubletTree, ASymmetricWakeGivesSymmetricPotentials) {
@@ -186,14 +189,17 @@ TEST(DoubletTree, ASymmetricWakeGivesSymmetricPotentials) {
   std::mt19937 rng(5);
   std::vector<Vector3> points = cloud(rng, 64);
   const std::size_t n = points.size();
-  for (std::size_t i = 0; i < n; ++i) points.emplace_back(points[i].x(), -points[i].y(), points[i].z());
+  for (std::size_t i = 0; i < n; ++i)
+    points.emplace_back(points[i].x(), -points[i].y(), points[i].z());
   for (int segments : {18, 17, 9}) {
-    const vd::WakePanels w = make_sheet(24, segments, 9.0, 0.5, Eigen::Isometry3d::Identity(), true);
+    const vd::WakePanels w =
+        make_sheet(24, segments, 9.0, 0.5, Eigen::Isometry3d::Identity(), true);
     // Each point and its mirror in groups of one, so that each sees the tree from its side.
     const Result r = evaluate(w, points, 5.0, 1);
     EXPECT_GT(r.expansions, 0);
     double worst = 0.0;
-    for (std::size_t i = 0; i < n; ++i) worst = std::max(worst, std::abs(r.tree[i] - r.tree[n + i]));
+    for (std::size_t i = 0; i < n; ++i)
+      worst = std::max(worst, std::abs(r.tree[i] - r.tree[n + i]));
     EXPECT_LT(worst, 1e-13 * max_abs(r.tree)) << segments << " segments";
   }
 }

@@ -132,15 +132,24 @@ TEST_F(HostileClient, KinematicsBeyondTheEnginesRangeAreRefusedAtSetState) {
     std::function<void(v1::SetStateRequest&)> spoil;
   };
   const Case cases[] = {
-      {"bodies[0].velocity = ", [](v1::SetStateRequest& r) { r.mutable_bodies(0)->mutable_velocity()->set_x(1e300); }},
+      {"bodies[0].velocity = ",
+       [](v1::SetStateRequest& r) { r.mutable_bodies(0)->mutable_velocity()->set_x(1e300); }},
       {"bodies[0].angular_velocity = ",
-       [](v1::SetStateRequest& r) { r.mutable_bodies(0)->mutable_angular_velocity()->set_y(-1e300); }},
-      {"bodies[0].position = ", [](v1::SetStateRequest& r) { r.mutable_bodies(0)->mutable_position()->set_x(1e12); }},
-      {"bodies[0].velocity = ", [](v1::SetStateRequest& r) { r.mutable_bodies(0)->mutable_velocity()->set_z(2e4); }},
+       [](v1::SetStateRequest& r) {
+         r.mutable_bodies(0)->mutable_angular_velocity()->set_y(-1e300);
+       }},
+      {"bodies[0].position = ",
+       [](v1::SetStateRequest& r) { r.mutable_bodies(0)->mutable_position()->set_x(1e12); }},
+      {"bodies[0].velocity = ",
+       [](v1::SetStateRequest& r) { r.mutable_bodies(0)->mutable_velocity()->set_z(2e4); }},
       {"bodies[0].mode_rates: the node velocity",
-       [](v1::SetStateRequest& r) { (*r.mutable_bodies(0)->mutable_mode_rates())["steering"] = 1e300; }},
+       [](v1::SetStateRequest& r) {
+         (*r.mutable_bodies(0)->mutable_mode_rates())["steering"] = 1e300;
+       }},
       {"bodies[0].mode_amplitudes: the node position",
-       [](v1::SetStateRequest& r) { (*r.mutable_bodies(0)->mutable_mode_amplitudes())["steering"] = 1e12; }},
+       [](v1::SetStateRequest& r) {
+         (*r.mutable_bodies(0)->mutable_mode_amplitudes())["steering"] = 1e12;
+       }},
       {"wind = ", [](v1::SetStateRequest& r) { r.mutable_wind()->set_y(1e300); }},
   };
   for (const Case& c : cases) {
@@ -167,7 +176,8 @@ TEST_F(HostileClient, AToleranceDoublePrecisionCannotReachIsRefused) {
   r.mutable_solver()->set_tolerance(1e-300);
   v1::CreateSessionResponse out;
   expect_refused(stub_->CreateSession(vortexd::testing::context().get(), r, &out),
-                 grpc::StatusCode::INVALID_ARGUMENT, "solver.tolerance = 1e-300: must be in [1e-14, 1)");
+                 grpc::StatusCode::INVALID_ARGUMENT,
+                 "solver.tolerance = 1e-300: must be in [1e-14, 1)");
   EXPECT_EQ(session_count(), 0);
 }
 
@@ -185,28 +195,32 @@ TEST_F(HostileClient, LongNamesLabelsAndIdsAreRefusedWithTheirLength) {
     r.mutable_bodies(0)->set_name(huge);
     v1::CreateSessionResponse out;
     expect_refused(stub_->CreateSession(vortexd::testing::context().get(), r, &out),
-                   grpc::StatusCode::INVALID_ARGUMENT, "bodies[0].name: 8388608 characters, at most 256");
+                   grpc::StatusCode::INVALID_ARGUMENT,
+                   "bodies[0].name: 8388608 characters, at most 256");
   }
   {
     v1::CreateSessionRequest r = small_wing();
     r.mutable_bodies(0)->mutable_modes(0)->set_name(huge);
     v1::CreateSessionResponse out;
     expect_refused(stub_->CreateSession(vortexd::testing::context().get(), r, &out),
-                   grpc::StatusCode::INVALID_ARGUMENT, "bodies[0].modes[0].name: 8388608 characters");
+                   grpc::StatusCode::INVALID_ARGUMENT,
+                   "bodies[0].modes[0].name: 8388608 characters");
   }
   EXPECT_EQ(session_count(), 0);
   const std::string id = create();
   {
     v1::SetStateRequest r;
     r.set_session_id(huge);
-    expect_refused(set_state(r), grpc::StatusCode::INVALID_ARGUMENT, "session_id: 8388608 characters");
+    expect_refused(set_state(r), grpc::StatusCode::INVALID_ARGUMENT,
+                   "session_id: 8388608 characters");
   }
   {
     v1::SetStateRequest r;
     r.set_session_id(id);
     (*r.add_bodies()->mutable_mode_amplitudes())[huge] = 0.1;
     r.mutable_bodies(0)->set_body("wing");
-    expect_refused(set_state(r), grpc::StatusCode::INVALID_ARGUMENT, "bodies[0].mode_amplitudes: a key");
+    expect_refused(set_state(r), grpc::StatusCode::INVALID_ARGUMENT,
+                   "bodies[0].mode_amplitudes: a key");
   }
   {
     v1::RestoreStateRequest r;
@@ -244,4 +258,27 @@ TEST_F(HostileClient, CreateSessionPastItsDeadlineLeavesNothingBehind) {
     if (left == 5 - expired) break;
   }
   EXPECT_EQ(left, 5 - expired) << expired << " calls expired; the sessions of those must be gone";
+}
+
+TEST(HostileClientMemory, ASessionBeyondTheMemoryBudgetIsRefusedBeforeItAllocates) {
+  // --max-session-memory-mb 256: a 2,880-panel wing needs about 330 MiB (five n^2 blocks of
+  // doubles: system matrix, D, S, the LU and the rest shape's LU of a steerable body).
+  Daemon daemon({"--log-level", "warn", "--max-session-memory-mb", "256"});
+  auto stub = daemon.stub();
+  v1::CreateSessionRequest big = small_wing();
+  auto* w = big.mutable_bodies(0)->mutable_surfaces(0)->mutable_wing();
+  w->set_airfoil_panels(48);
+  w->set_spanwise_panels(60);
+  v1::CreateSessionResponse out;
+  const grpc::Status s = stub->CreateSession(vortexd::testing::context().get(), big, &out);
+  expect_refused(s, grpc::StatusCode::RESOURCE_EXHAUSTED, "the session would need about ");
+  EXPECT_NE(s.error_message().find("more than the daemon's budget of 256 MiB per session"),
+            std::string::npos)
+      << s.error_message();
+  // A small one is admitted and steps.
+  ASSERT_TRUE(stub->CreateSession(vortexd::testing::context().get(), small_wing(), &out).ok());
+  v1::ListSessionsResponse list;
+  ASSERT_TRUE(
+      stub->ListSessions(vortexd::testing::context().get(), v1::ListSessionsRequest(), &list).ok());
+  EXPECT_EQ(list.sessions_size(), 1);
 }

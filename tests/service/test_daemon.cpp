@@ -89,6 +89,8 @@ std::map<std::string, Flag> flags_of(const DaemonOptions& o) {
       {"threads", {i(o.threads), as_pair(Bounds::threads)}},
       {"solver-threads", {i(o.solver_threads), as_pair(Bounds::solver_threads)}},
       {"max-solver-threads", {i(o.max_solver_threads), as_pair(Bounds::max_solver_threads)}},
+      {"max-session-memory-mb",
+       {i(o.max_session_memory_mb), as_pair(Bounds::max_session_memory_mb)}},
       {"max-sessions", {i(o.max_sessions), as_pair(Bounds::max_sessions)}},
       {"max-panels", {i(o.max_panels), as_pair(Bounds::max_panels)}},
       {"max-wake-panels", {i(o.max_wake_panels), as_pair(Bounds::max_wake_panels)}},
@@ -195,6 +197,8 @@ TEST(DaemonOptions, EveryNumericFieldOutOfRangeIsNamed) {
        Bounds::max_sessions_per_owner.min, Bounds::max_sessions_per_owner.max},
       {"max_memory_mb", int_field(&DaemonOptions::max_memory_mb), Bounds::max_memory_mb.min,
        Bounds::max_memory_mb.max},
+      {"max_session_memory_mb", int_field(&DaemonOptions::max_session_memory_mb),
+       Bounds::max_session_memory_mb.min, Bounds::max_session_memory_mb.max},
   };
   for (const auto& f : fields) {
     SCOPED_TRACE(f.field);
@@ -219,6 +223,27 @@ TEST(DaemonOptions, EveryNumericFieldOutOfRangeIsNamed) {
   expect_invalid(o, "idle_evict_seconds", "idle_evict_seconds = -0.5: must be in [0, 1e+09]");
   o.idle_evict_seconds = std::numeric_limits<double>::quiet_NaN();
   expect_invalid(o, "idle_evict_seconds", "idle_evict_seconds = nan: must be in [0, 1e+09]");
+}
+
+// The rules between the thread fields: threads 0 follows max_sessions, 1 is refused; the default
+// solver threads of a session must not exceed what a session may ask for.
+TEST(DaemonOptions, ThreadRules) {
+  DaemonOptions o;
+  EXPECT_EQ(o.effective_threads(), 2 * o.max_sessions + DaemonOptions::kThreadHeadroom);
+  o.max_sessions = 200;
+  EXPECT_EQ(o.effective_threads(), 416);
+  o.threads = 7;
+  EXPECT_EQ(o.effective_threads(), 7);
+  o.threads = 1;
+  expect_invalid(o, "threads", "threads = 1: must be 0 (2 x max_sessions + 16) or >= 2");
+  o = DaemonOptions{};
+  o.max_solver_threads = 2;
+  o.solver_threads = 3;
+  expect_invalid(o, "solver_threads", "solver_threads = 3: must be <= max_solver_threads (2)");
+  o.solver_threads = 2;
+  EXPECT_FALSE(invalid(o));
+  o.max_solver_threads = 0;
+  EXPECT_GE(o.effective_max_solver_threads(), 1);
 }
 
 TEST(DaemonOptions, EveryTextFieldOutOfItsSetIsNamed) {

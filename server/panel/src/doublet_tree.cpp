@@ -171,8 +171,8 @@ inline double expand(const Expansion& e, double X, double Y, double Z) {
   const double inv_r2 = inv_r * inv_r, inv_r3 = inv_r2 * inv_r, inv_r5 = inv_r3 * inv_r2,
                inv_r7 = inv_r5 * inv_r2;
   const double t3 = e.px * X + e.py * Y + e.pz * Z - e.q0;
-  const double t5 = e.qxx * X * X + e.qyy * Y * Y + e.qzz * Z * Z + e.qxy * X * Y +
-                    e.qxz * X * Z + e.qyz * Y * Z - (e.lx * X + e.ly * Y + e.lz * Z);
+  const double t5 = e.qxx * X * X + e.qyy * Y * Y + e.qzz * Z * Z + e.qxy * X * Y + e.qxz * X * Z +
+                    e.qyz * Y * Z - (e.lx * X + e.ly * Y + e.lz * Z);
   const auto& c = e.c;
   const double t7 = X * (c[0] * X * X + c[3] * X * Y + c[4] * X * Z + c[5] * Y * Y + c[9] * Y * Z +
                          c[7] * Z * Z) +
@@ -224,13 +224,13 @@ void add_expansion(const Expansion& e, const PointSet& points, int begin, int en
     alignas(32) double phi[4];
 #ifdef VORTEXD_TREE_AVX2
     const V cx = set1(e.cx), cy = set1(e.cy), cz = set1(e.cz);
-    _mm256_store_pd(phi, expand4(e, _mm256_loadu_pd(points.x() + i) - cx,
-                                 _mm256_loadu_pd(points.y() + i) - cy,
-                                 _mm256_loadu_pd(points.z() + i) - cz));
+    _mm256_store_pd(
+        phi, expand4(e, _mm256_loadu_pd(points.x() + i) - cx, _mm256_loadu_pd(points.y() + i) - cy,
+                     _mm256_loadu_pd(points.z() + i) - cz));
 #else
     for (int k = 0; k < 4; ++k)
-      phi[k] = expand(e, points.x()[i + k] - e.cx, points.y()[i + k] - e.cy,
-                      points.z()[i + k] - e.cz);
+      phi[k] =
+          expand(e, points.x()[i + k] - e.cx, points.y()[i + k] - e.cy, points.z()[i + k] - e.cz);
 #endif
     for (int k = 0; k < 4 && i + k < end; ++k)
       if (batch & (1u << k)) out[i + k - begin] += phi[k];
@@ -255,8 +255,7 @@ DoubletTree::Counts DoubletTree::add_potentials(const PointSet& points, int begi
   centre /= n;
   double reach = 0.0;
   for (int i = begin; i < end; ++i)
-    reach = std::max(reach,
-                     (Vector3(points.x()[i], points.y()[i], points.z()[i]) - centre).norm());
+    reach = std::max(reach, (Vector3(points.x()[i], points.y()[i], points.z()[i]) - centre).norm());
   std::vector<double> d(static_cast<std::size_t>(n));
   struct Item {
     int node;

@@ -331,6 +331,34 @@ double Solver::max_step(const State& state) const {
   return travel_bound(*model_, options_, state).max_dt;
 }
 
+std::size_t Solver::estimated_peak_bytes() const {
+  const auto n = static_cast<std::size_t>(model_->panel_count());
+  const bool marcov = options_.solver.surface_velocity == SurfaceVelocity::kMarcov;
+  std::size_t doubles = n * n;  // the system matrix
+  std::size_t table = 0;
+  for (std::size_t b = 0; b < model_->bodies().size(); ++b) {
+    const auto nb = static_cast<std::size_t>(model_->body_end(static_cast<int>(b)) -
+                                             model_->body_begin(static_cast<int>(b)));
+    const std::size_t block = nb * nb;
+    const std::size_t factors =
+        block * (nb <= static_cast<std::size_t>(detail::kInverseMaxSize) ? 2 : 1);
+    doubles += 2 * block + factors;                              // D, S; LU (and inverse)
+    if (marcov) doubles += 4 * block;                            // Vdl, Vdm, Vsl, Vsm
+    if (!model_->bodies()[b].modes.empty()) doubles += factors;  // the rest shape's LU
+    if (model_->bodies()[b].modes.size() == 1 && options_.solver.mode_table_step > 0 &&
+        detail::mode_table_fits(nb, marcov))
+      table += detail::kModeTableBytes;
+  }
+  std::size_t wake = 0;
+  for (const auto& topo : model_->wakes()) wake += topo.segment_slots.size();
+  wake *= static_cast<std::size_t>(options_.wake.max_rows);
+  // Per wake panel: its PanelData twice (state copy of a step, flattened wake), nodes and
+  // strengths; per Kutta segment a column of n doubles (assembly and preconditioner).
+  std::size_t kutta = 0;
+  for (const auto& topo : model_->wakes()) kutta += topo.segment_slots.size();
+  return sizeof(double) * (doubles + 2 * n * kutta) + table + wake * (2 * sizeof(PanelData) + 64);
+}
+
 double Solver::row_length(int wake) const {
   if (wake < 0 || static_cast<std::size_t>(wake) >= model_->wakes().size())
     bad("row_length: wake = " + num(wake) + ": the model has " + num(model_->wakes().size()) +

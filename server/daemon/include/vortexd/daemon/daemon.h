@@ -52,8 +52,9 @@ struct Range {
 
 /// The accepted range of every numeric option (the flags of vortexd check the same).
 struct Bounds {
-  static constexpr Range<int> threads{2, 100000};
+  static constexpr Range<int> threads{0, 100000};
   static constexpr Range<int> solver_threads{0, 1024};
+  // NOLINTNEXTLINE(readability-identifier-naming): named as the field it bounds, as above
   static constexpr Range<int> max_solver_threads{0, 1024};
   static constexpr Range<int> max_sessions{1, 1 << 20};
   static constexpr Range<int> max_panels{1, 1 << 24};
@@ -63,6 +64,8 @@ struct Bounds {
   static constexpr Range<int> drain_timeout{0, 86400};
   static constexpr Range<double> idle_evict_seconds{0.0, 1e9};
   static constexpr Range<int> max_memory_mb{0, 1 << 24};
+  // NOLINTNEXTLINE(readability-identifier-naming): named as the field it bounds, as above
+  static constexpr Range<int> max_session_memory_mb{0, 1 << 24};
   static constexpr Range<int> max_sessions_per_owner{0, 1 << 20};
 };
 
@@ -100,8 +103,16 @@ struct DaemonOptions {
   std::string listen = "127.0.0.1:50051";  ///< host:port ([::1]:port); port 0 picks a free one
   std::string port_file;                   ///< the bound port is written here; "" = none
   /// gRPC server threads (calls in flight plus the pollers); calls beyond it are
-  /// RESOURCE_EXHAUSTED. Room for many sessions stepping at once.
-  int threads = 64;
+  /// RESOURCE_EXHAUSTED. 0 = 2 x max_sessions + kThreadHeadroom: a call in flight for every
+  /// session, the pollers, health and listing calls, and the threads that gRPC's sync server
+  /// is still retiring or starting as calls end and begin, which count against the quota (64
+  /// clients each with a Step in flight got 113 spurious RESOURCE_EXHAUSTED per 6,400 steps
+  /// with 64 threads, still 10 per 3,800 with 80; none with 144 in repeated runs). 1 is
+  /// refused (the sync server needs a poller and a worker).
+  int threads = 0;
+  static constexpr int kThreadHeadroom = 16;
+  /// threads with 0 resolved (at most Bounds::threads.max).
+  int effective_threads() const;
   int drain_timeout = 30;  ///< s that calls in flight may take to finish in drain()
   std::string replica_id;  ///< session ids become <replica_id>.<id>; "" = no prefix
   // Limits (session::Limits)
@@ -126,6 +137,12 @@ struct DaemonOptions {
   std::string sync = "normal";   ///< "normal" or "full" (an fsync per call)
   double idle_evict_seconds = 0; ///< with data_dir: evict sessions idle this long; 0 = never
   int max_memory_mb = 0;         ///< with data_dir: memory budget of the sessions; 0 = none
+  /// Most memory one session may need (panel::Solver::estimated_peak_bytes), MiB; CreateSession
+  /// refuses a bigger one (RESOURCE_EXHAUSTED). 0 = three quarters of the machine's memory (the
+  /// cgroup's limit if it has one, else MemTotal).
+  int max_session_memory_mb = 0;
+  /// max_session_memory_mb in bytes with 0 resolved (0 if the machine's memory is unknown).
+  std::size_t effective_max_session_bytes() const;
   // Security
   std::string auth_tokens;  ///< token file ("owner token" lines); "" = no authentication
   std::string tls_cert, tls_key, tls_client_ca;  ///< PEM files; cert and key together

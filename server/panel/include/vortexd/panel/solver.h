@@ -146,6 +146,14 @@ class Solver {
   /// convected, would shed more than kMaxKuttaCutRows rows (a free wake faster than the bound).
   double max_step(const State& state) const;
 
+  /// An a-priori estimate of the most memory a Workspace and State of this solver hold, bytes:
+  /// the system matrix (n^2 doubles), per body its self blocks D and S, their LU and (up to 512
+  /// panels) explicit inverse, the rest shape's factors of a body that can deform by a mode, the
+  /// Marcov blocks if asked for, a mode table's budget (256 MiB at most), and the wake at
+  /// wake.max_rows rows. Not a measurement (Workspace::memory_bytes is): what a daemon admits a
+  /// session by before its first solve.
+  std::size_t estimated_peak_bytes() const;
+
   /// The effective row length of wake `wake` (index into Model::wakes()), m:
   /// options.wake.row_length, or 0.1 x the lifting surface's mean chord when that is 0.
   /// std::invalid_argument for an index out of range.

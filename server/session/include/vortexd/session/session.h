@@ -88,6 +88,9 @@ struct Limits {
   int solver_threads = 0;         ///< default Options::solver.threads for new sessions (for 0)
   int max_solver_threads = 1024;  ///< Options::solver.threads of a session must not exceed it
   int max_sessions_per_owner = 0; ///< 0 = only max_sessions
+  /// Most memory one session may need at its largest (panel::Solver::estimated_peak_bytes);
+  /// CreateSession refuses a bigger one with kResourceExhausted naming both. 0 = no limit.
+  std::size_t max_session_bytes = 0;
 };
 
 /// A deformation mode: displacement per node (per surface, body frame), m per unit amplitude.
