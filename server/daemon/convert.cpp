@@ -291,6 +291,10 @@ panel::Surface mesh(const v1::Mesh& m, const std::string& name, const std::strin
                 std::to_string(nodes) + ")" + (k == 3 ? " or -1 (triangle)" : ""));
       quads[p][k] = c;
     }
+    if (m.flip_orientation()) {  // reverse, keeping the first corner: 0 1 2 3 -> 0 3 2 1
+      if (quads[p][3] < 0) std::swap(quads[p][1], quads[p][2]);
+      else std::swap(quads[p][1], quads[p][3]);
+    }
   }
 
   std::vector<panel::TrailingEdgeSegment> edges;
@@ -304,7 +308,9 @@ panel::Surface mesh(const v1::Mesh& m, const std::string& name, const std::strin
                 std::to_string(n) + ")");
       return v;
     };
-    edges.push_back({check(e.node_a(), "node_a", nodes, "node"), check(e.node_b(), "node_b", nodes, "node"),
+    const int a = check(e.node_a(), "node_a", nodes, "node"),
+              b = check(e.node_b(), "node_b", nodes, "node");
+    edges.push_back({m.flip_orientation() ? b : a, m.flip_orientation() ? a : b,
                      check(e.upper_panel(), "upper_panel", panels, "panel"),
                      check(e.lower_panel(), "lower_panel", panels, "panel")});
   }

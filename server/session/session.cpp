@@ -192,6 +192,25 @@ LoadsResult make_loads(const panel::Model& model, const panel::State& state, dou
 
 // ---------------------------------------------------------------------------------------------
 
+namespace {
+
+// Admission by memory, before anything is allocated: a 20,000-panel session needs about 13 GB
+// of dense blocks and once got the daemon OOM-killed with every session.
+void check_memory(const panel::Solver& solver, const panel::Model& model, long long wake_panels,
+                  const Limits& limits) {
+  const std::size_t peak = solver.estimated_peak_bytes();
+  if (limits.max_session_bytes == 0 || peak <= limits.max_session_bytes) return;
+  const std::string n = std::to_string(model.panel_count());
+  fail(Code::kResourceExhausted,
+       "the session would need about " + std::to_string(peak >> 20) + " MiB at its largest (" + n +
+           " panels: dense influence blocks of " + n + "^2 doubles; " +
+           std::to_string(wake_panels) + " wake panels), more than the daemon's budget of " +
+           std::to_string(limits.max_session_bytes >> 20) +
+           " MiB per session (--max-session-memory-mb): use fewer panels");
+}
+
+}  // namespace
+
 Session::Session(std::string id, SessionSetup setup, const Limits& limits)
     : id_(std::move(id)), label_(std::move(setup.label)), limits_(limits) {
   // 1. The setup itself: bodies, names, modes.
@@ -279,17 +298,7 @@ Session::Session(std::string id, SessionSetup setup, const Limits& limits)
   } catch (const std::invalid_argument& e) {
     invalid(std::string("options: ") + e.what());
   }
-  // Admission by memory, before anything is allocated: a 20,000-panel session needs about
-  // 13 GB of dense blocks and once got the daemon OOM-killed with every session.
-  const std::size_t peak = solver_->estimated_peak_bytes();
-  if (limits.max_session_bytes > 0 && peak > limits.max_session_bytes)
-    fail(Code::kResourceExhausted,
-         "the session would need about " + std::to_string(peak >> 20) + " MiB at its largest (" +
-             std::to_string(model->panel_count()) + " panels: dense influence blocks of " +
-             std::to_string(model->panel_count()) + "^2 doubles; " + std::to_string(wake_panels) +
-             " wake panels), more than the daemon's budget of " +
-             std::to_string(limits.max_session_bytes >> 20) +
-             " MiB per session (--max-session-memory-mb): use fewer panels");
+  check_memory(*solver_, *model, wake_panels, limits);
   workspace_.emplace(solver_->make_workspace());
   now_.state = solver_->initial_state();
   setups_ = std::move(setup.bodies);  // the bodies were moved into the model; modes stay here

@@ -499,7 +499,15 @@ TEST(GmshOptionsTest, FlipNormalsReversesEveryPanel) {
     const auto surfaces = parse(text, options);
     ASSERT_EQ(surfaces.size(), 1u);
     EXPECT_TRUE(surfaces[0].is_closed());
-    EXPECT_NO_THROW(surfaces[0].validate(true));
+    // Consistent, but now facing inward: validate refuses it (a body meshed inside out).
+    try {
+      surfaces[0].validate(true);
+      ADD_FAILURE() << "an inward-facing closed surface was accepted";
+    } catch (const vortexd::panel::GeometryError& e) {
+      EXPECT_NE(std::string(e.what()).find("closed, but its panels face inward (signed volume -"),
+                std::string::npos)
+          << e.what();
+    }
     EXPECT_NEAR(volume(surfaces[0]), -1.0, 1e-12);
   }
   const auto quads = parse(kCubeQuadsV2, options);

@@ -282,3 +282,65 @@ TEST(HostileClientMemory, ASessionBeyondTheMemoryBudgetIsRefusedBeforeItAllocate
       stub->ListSessions(vortexd::testing::context().get(), v1::ListSessionsRequest(), &list).ok());
   EXPECT_EQ(list.sessions_size(), 1);
 }
+
+namespace {
+
+/// A closed unit cube of six quads, outward (counter-clockwise seen from outside) unless
+/// `inward`; `flip_one` reverses face 3 alone.
+v1::CreateSessionRequest cube(bool inward, bool flip_one = false) {
+  v1::CreateSessionRequest r;
+  auto* body = r.add_bodies();
+  body->set_name("cube");
+  body->mutable_reference()->set_area(1.0);
+  auto* mesh = body->add_surfaces()->mutable_mesh();
+  for (int i = 0; i < 8; ++i) {
+    auto* n = mesh->add_nodes();
+    n->set_x((i & 1) ? 0.5 : -0.5);
+    n->set_y((i & 2) ? 0.5 : -0.5);
+    n->set_z((i & 4) ? 0.5 : -0.5);
+  }
+  const int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (int f = 0; f < 6; ++f) {
+    const bool reverse = inward != (flip_one && f == 3);
+    for (int k = 0; k < 4; ++k) mesh->add_corners(faces[f][reverse ? (4 - k) % 4 : k]);
+  }
+  return r;
+}
+
+}  // namespace
+
+TEST_F(HostileClient, WronglyOrientedMeshesAreRefusedNamingThePanels) {
+  v1::CreateSessionResponse out;
+  // Every panel clockwise: a cube inside out (Cp was off by up to 2).
+  expect_refused(stub_->CreateSession(vortexd::testing::context().get(), cube(true), &out),
+                 grpc::StatusCode::INVALID_ARGUMENT,
+                 "closed, but its panels face inward (signed volume -");
+  // One panel the other way round (a spurious 8.7 N in uniform flow).
+  expect_refused(stub_->CreateSession(vortexd::testing::context().get(), cube(false, true), &out),
+                 grpc::StatusCode::INVALID_ARGUMENT, "their orientations disagree");
+  const grpc::Status one =
+      stub_->CreateSession(vortexd::testing::context().get(), cube(false, true), &out);
+  EXPECT_NE(one.error_message().find("panel 3"), std::string::npos) << one.error_message();
+  EXPECT_EQ(session_count(), 0);
+  // The explicit flip turns the inside-out cube into the right one: same loads as the outward
+  // cube in the same wind.
+  v1::CreateSessionRequest flipped = cube(true);
+  flipped.mutable_bodies(0)->mutable_surfaces(0)->mutable_mesh()->set_flip_orientation(true);
+  double force[2];
+  for (int k = 0; k < 2; ++k) {
+    const std::string id = create(k == 0 ? cube(false) : flipped);
+    v1::SetStateRequest wind;
+    wind.set_session_id(id);
+    wind.mutable_wind()->set_x(10.0);
+    ASSERT_TRUE(set_state(wind).ok());
+    v1::StepRequest r;
+    r.set_session_id(id);
+    r.set_dt(0.01);
+    v1::StepResponse step;
+    ASSERT_TRUE(stub_->Step(vortexd::testing::context().get(), r, &step).ok());
+    force[k] = step.loads(0).force().x();
+  }
+  EXPECT_NEAR(force[1], force[0], 1e-9 * (1.0 + std::abs(force[0])));
+  EXPECT_LT(std::abs(force[0]), 1e-6) << "a closed body in uniform flow feels no force";
+}

@@ -20,6 +20,56 @@ std::string where(const std::string& surface, const char* what, std::size_t inde
   return s.str();
 }
 
+// Whether panel p of s runs the directed edge a -> b.
+bool runs(const Surface& s, int p, int a, int b) {
+  const int c = s.corner_count(static_cast<std::size_t>(p));
+  for (int k = 0; k < c; ++k)
+    if (s.panels()[p][k] == a && s.panels()[p][(k + 1) % c] == b) return true;
+  return false;
+}
+
+void check_orientation(const Surface& s) {
+  // Orientation: every panel counter-clockwise seen from the fluid, so a shared edge runs
+  // opposite ways in its two panels; a panel listed the other way round gives a spurious force
+  // (one flipped panel of a cube: 8.7 N in uniform flow).
+  for (std::size_t i = 0; i < s.panels().size(); ++i) {
+    const int c = s.corner_count(i);
+    for (int k = 0; k < c; ++k) {
+      const int j = s.neighbour(i, k);
+      if (j <= static_cast<int>(i)) continue;  // each pair once; open edges have none
+      const int a = s.panels()[i][k], b = s.panels()[i][(k + 1) % c];
+      if (runs(s, j, a, b)) {
+        std::ostringstream m;
+        m << where(s.name(), "panel", i) << " and panel " << j << " run their shared edge " << a
+          << "-" << b
+          << " the same way: their orientations disagree (every panel's nodes go "
+             "counter-clockwise seen from the fluid); reverse panel "
+          << j << " or panel " << i;
+        throw GeometryError(m.str());
+      }
+    }
+  }
+  // A closed surface consistently oriented: its signed volume says whether the panels face the
+  // fluid (outward, > 0) or the inside (< 0: every panel reversed; Cp off by up to 2).
+  if (s.is_closed()) {
+    double volume = 0.0;
+    for (std::size_t i = 0; i < s.panels().size(); ++i) {
+      const int c = s.corner_count(i);
+      const Vector3& p0 = s.nodes()[s.panels()[i][0]];
+      for (int k = 1; k + 1 < c; ++k)
+        volume += p0.dot(s.nodes()[s.panels()[i][k]].cross(s.nodes()[s.panels()[i][k + 1]])) / 6.0;
+    }
+    if (!(volume > 0)) {
+      std::ostringstream m;
+      m << "surface '" << s.name() << "': closed, but its panels face inward (signed volume "
+        << format_number(volume)
+        << " m^3): every panel's nodes must go counter-clockwise seen from the fluid; reverse "
+           "them all (Mesh.flip_orientation, GmshOptions::flip_normals)";
+      throw GeometryError(m.str());
+    }
+  }
+}
+
 }  // namespace
 
 Surface::Surface(std::string name, SurfaceKind kind, std::vector<Vector3> nodes,
@@ -177,6 +227,7 @@ void Surface::validate(bool require_closed) const {
     }
     return false;
   };
+  check_orientation(*this);
   if (kind_ == SurfaceKind::kLifting && trailing_edges_.empty())
     throw GeometryError("surface '" + name_ + "': lifting surface has no trailing edge");
   if (kind_ == SurfaceKind::kNonLifting && !trailing_edges_.empty())

@@ -52,6 +52,7 @@ struct Range {
 
 /// The accepted range of every numeric option (the flags of vortexd check the same).
 struct Bounds {
+  // NOLINTNEXTLINE(readability-identifier-naming): named as the field it bounds
   static constexpr Range<int> threads{0, 100000};
   static constexpr Range<int> solver_threads{0, 1024};
   // NOLINTNEXTLINE(readability-identifier-naming): named as the field it bounds, as above
