@@ -46,12 +46,6 @@ DoubletTree::DoubletTree(const WakePanels& wake, double far_field_ratio)
       roots_.push_back(build(g.first, g.segments, 1, g.rows, 0, g.segments));
 }
 
-int DoubletTree::panel_count() const {
-  int n = 0;
-  for (int r : roots_) n += nodes_[r].count;
-  return n;
-}
-
 // The leaf of rows [r0, r1) x segments [s0, s1): moments from its panels about its centre.
 int DoubletTree::leaf(int first, int segments, int r0, int r1, int s0, int s1) {
   const int id = static_cast<int>(nodes_.size());

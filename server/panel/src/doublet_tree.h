@@ -65,9 +65,6 @@ class DoubletTree {
   /// others of its group). Throws std::invalid_argument for more than kMaxGroup points.
   Counts add_potentials(const PointSet& points, int begin, int end, double* out) const;
 
-  /// Frozen panels in the tree.
-  int panel_count() const;
-
   static constexpr int kLeafPanels = 4;
   static constexpr int kMaxGroup = 64;
 
