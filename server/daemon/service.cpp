@@ -29,6 +29,30 @@ using session::SessionError;
 /// may quote client-chosen names.
 constexpr std::size_t kMaxStatusMessage = 2048;
 
+// Whether a Step's call has been given up, asked at the step's cancel checks (about five per
+// step). The deadline is compared with the clock at every check. ServerContext::IsCancelled()
+// is asked at most once per kCancelPollInterval, counted from the call's arrival: in the sync
+// server it polls the call's completion queue (about 30 us, a lock and a wake-up), which at five
+// checks was 7% of a kite step's daemon time (and still 3% at one per millisecond). A client's
+// cancel without a deadline is then seen within that interval: a step shorter than it (the
+// kite's take 1-2 ms) runs to its end, as one cancelled just after its last check always did.
+constexpr std::chrono::microseconds kCancelPollInterval{5000};
+
+class CancelPoll {
+ public:
+  explicit CancelPoll(std::chrono::steady_clock::time_point entered) : last_(entered) {}
+  bool cancelled(const grpc::ServerContext& context) {
+    if (context.deadline() <= std::chrono::system_clock::now()) return true;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < kCancelPollInterval) return false;
+    last_ = now;
+    return context.IsCancelled();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point last_;
+};
+
 /// A value for a key=value log line: quoted, with quotes, backslashes and control characters
 /// escaped, cut to a sane length.
 std::string quoted(const std::string& s, std::size_t max = 512) {
@@ -320,6 +344,7 @@ grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::SetStateRequ
 }
 
 grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::StepRequest& request, v1::StepResponse* response) {
+  const auto entered = std::chrono::steady_clock::now();
   return handle("Step", c, request.session_id(), *response, sessions_.limits(), options_.metrics, [&](std::string&) {
     const auto s = find(c, request.session_id());
     const auto points = to_moment_points(request.moment_points(), "moment_points");
@@ -330,9 +355,9 @@ grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::StepRequest&
     const auto start = std::chrono::steady_clock::now();
     session::CancelCheck cancel;
     if (context) {
-      cancel = [context, &hook] {
+      cancel = [context, &hook, poll = CancelPoll(entered)]() mutable {
         if (hook) hook(StepPoint::kCancelCheck, context);
-        return context->IsCancelled();
+        return poll.cancelled(*context);
       };
     }
     const session::StepResult result =

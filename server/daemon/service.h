@@ -6,8 +6,10 @@
 //   calls on different sessions run in parallel (one gRPC thread each).
 // - Errors: session::SessionError codes map to gRPC codes in one place (status_code()); any
 //   other exception is INTERNAL with its message. No exception ever leaves a handler.
-// - Step polls ServerContext::IsCancelled() between solver phases; a cancelled step leaves the
-//   session unchanged and answers CANCELLED, or DEADLINE_EXCEEDED when the deadline has passed.
+// - Step checks between solver phases whether its call was given up: the deadline at every
+//   check, ServerContext::IsCancelled() (costly in the sync server) at most every 5 ms.
+//   A cancelled step leaves the session unchanged and answers CANCELLED, or DEADLINE_EXCEEDED
+//   when the deadline has passed.
 // - A response larger than Limits::max_message_bytes (GetLoads with fields and wakes) is
 //   RESOURCE_EXHAUSTED with a message saying so, rather than a transport error.
 // - Logging (spdlog): every call at debug, every error at warn, in key=value form

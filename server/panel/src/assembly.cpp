@@ -6,6 +6,7 @@
 #include "body_cache.h"
 #include "doublet_tree.h"
 #include "influence_batch.h"
+#include "parallel_for.h"
 
 namespace vortexd::panel::detail {
 
@@ -19,8 +20,8 @@ Eigen::VectorXd self_blocks(const Context& ctx, const Eigen::VectorXd& sigma, Ei
   for (int b = 0; b < nb; ++b) {
     const int b0 = ctx.model.body_begin(b), nbp = ctx.model.body_end(b) - b0;
     const Eigen::MatrixXd& D = ctx.cache[b].D;
-#pragma omp parallel for schedule(static) if (ctx.threads > 1 && nbp > 64) num_threads(ctx.threads)
-    for (int j = 0; j < nbp; ++j) A.col(b0 + j).segment(b0, nbp) = D.col(j);
+    parallel_for(nbp, nbp > 64 ? ctx.threads : 1, Schedule::fixed(),
+                 [&](int j) { A.col(b0 + j).segment(b0, nbp) = D.col(j); });
     source_rhs.segment(b0, nbp).noalias() = -ctx.cache[b].S * sigma.segment(b0, nbp);
   }
   return source_rhs;
@@ -39,8 +40,7 @@ void wake_velocities(const Context& ctx, const World& world, const WakePanels& w
   kutta_vel.resize(marcov ? static_cast<std::size_t>(n) * nk : 0);
   wake_w.assign(n, Vector3::Zero());
   if (!marcov) return;
-#pragma omp parallel for schedule(dynamic, 8) if (ctx.threads > 1) num_threads(ctx.threads)
-  for (int i = 0; i < n; ++i) {
+  parallel_for(n, ctx.threads, Schedule::dynamic_chunks(8), [&](int i) {
     const Vector3& x = world.panels[i].centroid;
     Vector3 w = Vector3::Zero();
     for (std::size_t k = 0; k < wake.panels.size(); ++k) {
@@ -51,7 +51,7 @@ void wake_velocities(const Context& ctx, const World& world, const WakePanels& w
       else w += wake.strength[k] * doublet_velocity(p, x, ffr, wake.core[k]);
     }
     wake_w[i] = w;
-  }
+  });
 }
 
 // The rows in chunks of kChunk collocation points, each chunk computed by one thread with the
@@ -66,8 +66,8 @@ constexpr int kChunk = 32;
 template <class F>
 void for_each_chunk(int n, int threads, const F& f) {
   const int chunks = (n + kChunk - 1) / kChunk;
-#pragma omp parallel for schedule(dynamic, 1) if (threads > 1) num_threads(threads)
-  for (int c = 0; c < chunks; ++c) f(c * kChunk, std::min(n, c * kChunk + kChunk));
+  parallel_for(chunks, threads, Schedule::dynamic_chunks(1),
+               [&](int c) { f(c * kChunk, std::min(n, c * kChunk + kChunk)); });
 }
 
 Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const WakePanels& wake,

@@ -6,6 +6,7 @@
 #include <functional>
 
 #include "influence_batch.h"
+#include "parallel_for.h"
 
 namespace vortexd::panel::detail {
 
@@ -65,8 +66,7 @@ std::vector<Gradient> gradient_weights(const std::vector<std::vector<int>>& sten
                                        int threads) {
   const int n = static_cast<int>(stencils.size());
   std::vector<Gradient> out(n);
-#pragma omp parallel for schedule(static) if (threads > 1) num_threads(threads)
-  for (int i = 0; i < n; ++i) {
+  parallel_for(n, threads, Schedule::fixed(), [&](int i) {
     const auto& st = stencils[i];
     const int k = static_cast<int>(st.size());
     const double h = std::max(panels[i].diameter, 1e-300);
@@ -84,11 +84,11 @@ std::vector<Gradient> gradient_weights(const std::vector<std::vector<int>>& sten
       M(r, 0) = x;
       M(r, 1) = y;
     }
-    if (k < 2) continue;
+    if (k < 2) return;
     const Eigen::Matrix2d G = M.transpose() * M;
     const double det = G(0, 0) * G(1, 1) - G(0, 1) * G(1, 0);
     const double scale = G.trace();
-    if (!(det > 1e-24 * scale * scale)) continue;  // sigma_min / sigma_max below ~1e-12
+    if (!(det > 1e-24 * scale * scale)) return;  // sigma_min / sigma_max below ~1e-12
     Eigen::Matrix2d inv;
     inv << G(1, 1), -G(0, 1), -G(1, 0), G(0, 0);
     inv /= det;
@@ -98,7 +98,7 @@ std::vector<Gradient> gradient_weights(const std::vector<std::vector<int>>& sten
       g.neighbour.push_back(st[r]);
       g.weight.emplace_back(pinv(0, r) / h, pinv(1, r) / h);
     }
-  }
+  });
   return out;
 }
 
@@ -150,12 +150,11 @@ void build_self_blocks(const Context& ctx, const Body& body, const std::vector<P
     v->resize(marcov ? n : 0, marcov ? n : 0);
   // Column-major storage: fill column j (source panel) for all rows i in one task.
   const PointSet points = PointSet::centroids(panels);
-#pragma omp parallel for schedule(dynamic, 8) if (ctx.threads > 1) num_threads(ctx.threads)
-  for (int j = 0; j < n; ++j) {
+  parallel_for(n, ctx.threads, Schedule::dynamic_chunks(8), [&](int j) {
     const PanelData& pj = panels[j];
     panel_potentials(pj, points, 0, n, ffr, &out.S(0, j), &out.D(0, j));
     out.D(j, j) = 0.0;  // set below from the closed-surface identity
-    if (!marcov) continue;
+    if (!marcov) return;
     for (int i = 0; i < n; ++i) {
       const Vector3& x = panels[i].centroid;
       const Vector3 vd = doublet_velocity(pj, x, ffr, 0.0);
@@ -165,7 +164,7 @@ void build_self_blocks(const Context& ctx, const Body& body, const std::vector<P
       out.Vsl(i, j) = vs.dot(l[i]);
       out.Vsm(i, j) = vs.dot(m[i]);
     }
-  }
+  });
   // Self term: the doublet sheet of a closed surface sums to -1 at an inner point, so
   // D_ii = -1 - sum_{j != i} D_ij over the panel's own surface. This is the inner-side limit
   // for a flat panel (-1/2) and the consistent one for a twisted panel, whose centroid is not

@@ -292,7 +292,7 @@ DoubletTree::Counts DoubletTree::add_potentials(const PointSet& points, int begi
           const int k = node.first + r * node.segments + s;
           ++counts.panels;
           const double mu = wake_->strength[k];
-          panel_potentials(wake_->panels[k], points, begin, end, ratio_, nullptr, d.data());
+          panel_doublet_potentials(wake_->panels[k], points, begin, end, ratio_, near, d.data());
           for (int i = 0; i < n; ++i)
             if (near & (std::uint64_t{1} << i)) out[i] += mu * d[i];
         }

@@ -8,6 +8,7 @@
 
 #include "body_cache.h"
 #include "vortexd/panel/wake.h"
+#include "parallel_for.h"
 
 namespace vortexd::panel::detail {
 
@@ -92,11 +93,10 @@ World build_world(const Context& ctx, const State& state) {
       const auto& nodes = surface_nodes(bodies[b], state.bodies[b], static_cast<int>(s));
       const int base = ctx.model.offset(static_cast<int>(b), static_cast<int>(s));
       const int np = static_cast<int>(surface.panel_count());
-#pragma omp parallel for schedule(static) if (ctx.threads > 1 && np > 64) num_threads(ctx.threads)
-      for (int i = 0; i < np; ++i) {
+      parallel_for(np, np > 64 ? ctx.threads : 1, Schedule::fixed(), [&](int i) {
         w.panels[base + i] = panel_of(surface, nodes, i, t);
         w.body_of[base + i] = static_cast<int>(b);
-      }
+      });
     }
   }
   // Tangent frames: the body-frame frames of the cache, rotated, so that gradient weights
@@ -149,14 +149,13 @@ WakePanels collect_wake(const Context& ctx, const State& state) {
     first[k + 1] = first[k] + ctx.model.wakes()[rows[k].wake].segment_slots.size();
   out.panels.resize(first.back());
   const int nrows = static_cast<int>(rows.size());
-#pragma omp parallel for schedule(static) if (ctx.threads > 1 && nrows > 4) num_threads(ctx.threads)
-  for (int k = 0; k < nrows; ++k) {
+  parallel_for(nrows, nrows > 4 ? ctx.threads : 1, Schedule::fixed(), [&](int k) {
     const WakeState& wake = state.wakes[rows[k].wake];
     const WakeTopology& topo = ctx.model.wakes()[rows[k].wake];
     for (std::size_t s = 0; s < topo.segment_slots.size(); ++s)
       out.panels[first[k] + s] =
           make_panel(wake_panel_corners(wake, topo, rows[k].row, static_cast<int>(s)), 4);
-  }
+  });
   return out;
 }
 

@@ -151,13 +151,13 @@ void far(const PanelData& p, const Vec3& R, V r2, V* source, V* doublet) {
               set1(0.5) * (set1(15.0) * RJR * inv_r5 * inv_r2 - set1(3.0) * trace * inv_r5));
 }
 
-}  // namespace
-
-void panel_potentials(const PanelData& p, const PointSet& pts, int begin, int end,
-                      double far_field_ratio, double* source, double* doublet) {
+// The batches of four from begin; with `masked`, only those holding a set bit of lanes.
+void potentials(const PanelData& p, const PointSet& pts, int begin, int end, double far_field_ratio,
+                bool masked, std::uint64_t lanes, double* source, double* doublet) {
   const bool use_far = far_field_ratio > 0;
   const V threshold = set1(far_field_ratio * far_field_ratio * p.diameter * p.diameter);
   for (int i = begin; i < end; i += 4) {
+    if (masked && ((lanes >> (i - begin)) & 0xFu) == 0) continue;
     const Vec3 x{_mm256_loadu_pd(pts.x() + i), _mm256_loadu_pd(pts.y() + i),
                  _mm256_loadu_pd(pts.z() + i)};
     const Vec3 R{x.x - set1(p.centroid.x()), x.y - set1(p.centroid.y()),
@@ -177,8 +177,8 @@ void panel_potentials(const PanelData& p, const PointSet& pts, int begin, int en
       s = select(is_far, fs, s);
       d = select(is_far, fd, d);
     }
-    const int lanes = std::min(4, end - i);
-    if (lanes == 4) {
+    const int count = std::min(4, end - i);
+    if (count == 4) {
       if (source) _mm256_storeu_pd(source + (i - begin), s);
       if (doublet) _mm256_storeu_pd(doublet + (i - begin), d);
       continue;
@@ -186,14 +186,37 @@ void panel_potentials(const PanelData& p, const PointSet& pts, int begin, int en
     alignas(32) double bs[4], bd[4];
     _mm256_store_pd(bs, s);
     _mm256_store_pd(bd, d);
-    for (int k = 0; k < lanes; ++k) {
+    for (int k = 0; k < count; ++k) {
       if (source) source[i - begin + k] = bs[k];
       if (doublet) doublet[i - begin + k] = bd[k];
     }
   }
 }
 
+}  // namespace
+
+void panel_potentials(const PanelData& p, const PointSet& pts, int begin, int end,
+                      double far_field_ratio, double* source, double* doublet) {
+  potentials(p, pts, begin, end, far_field_ratio, false, 0, source, doublet);
+}
+
+void panel_doublet_potentials(const PanelData& p, const PointSet& pts, int begin, int end,
+                              double far_field_ratio, std::uint64_t lanes, double* doublet) {
+  potentials(p, pts, begin, end, far_field_ratio, true, lanes, nullptr, doublet);
+}
+
 #else  // the scalar kernel, point by point
+
+void panel_doublet_potentials(const PanelData& p, const PointSet& pts, int begin, int end,
+                              double far_field_ratio, std::uint64_t lanes, double* doublet) {
+  for (int i = begin; i < end; ++i) {
+    if (!((lanes >> (i - begin)) & 1u)) continue;
+    double s, d;
+    source_doublet_potential(p, Vector3(pts.x()[i], pts.y()[i], pts.z()[i]), far_field_ratio, &s,
+                             &d);
+    doublet[i - begin] = d;
+  }
+}
 
 void panel_potentials(const PanelData& p, const PointSet& pts, int begin, int end,
                       double far_field_ratio, double* source, double* doublet) {

@@ -13,6 +13,7 @@
 // - Pure functions, thread-safe; a PointSet is immutable once built.
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include "vortexd/panel/influence.h"
@@ -42,5 +43,11 @@ class PointSet {
 /// Unit-strength source and doublet potentials of panel p at points [begin, end) of pts.
 void panel_potentials(const PanelData& p, const PointSet& pts, int begin, int end,
                       double far_field_ratio, double* source, double* doublet);
+
+/// As panel_potentials, the doublet only, for the points i of [begin, end) whose bit (i - begin)
+/// is set in `lanes` (end - begin <= 64). Each such point gets the same bits as from
+/// panel_potentials; the entries of the other points may be left as they were.
+void panel_doublet_potentials(const PanelData& p, const PointSet& pts, int begin, int end,
+                              double far_field_ratio, std::uint64_t lanes, double* doublet);
 
 }  // namespace vortexd::panel::detail

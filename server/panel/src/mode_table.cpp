@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "body_cache.h"
+#include "parallel_for.h"
 
 namespace vortexd::panel::detail {
 
@@ -130,17 +131,29 @@ std::shared_ptr<ModeTable::Entry> interpolate_self_blocks(const Context& ctx, st
     }
     resize_huge(dst, first.rows(), first.cols());
     const int n = static_cast<int>(first.cols());
-#pragma omp parallel for schedule(static) if (ctx.threads > 1) num_threads(ctx.threads)
-    for (int j = 0; j < n; ++j) {
-      auto col = dst.col(j);
-      bool set = false;
-      for (int i = 0; i < 4; ++i) {
-        if (!e[i]) continue;
-        if (!set) col = w[i] * (e[i]->*member).col(j);
-        else col += w[i] * (e[i]->*member).col(j);
-        set = true;
+    // The terms with a nonzero weight, in order; one pass over each column (the entries are
+    // read from memory at every step: one pass instead of one per term).
+    std::array<const Eigen::MatrixXd*, 4> src{};
+    std::array<double, 4> wt{};
+    int terms = 0;
+    for (int i = 0; i < 4; ++i)
+      if (e[i]) {
+        src[terms] = &(e[i]->*member);
+        wt[terms++] = w[i];
       }
-    }
+    parallel_for(n, ctx.threads, Schedule::fixed(), [&](int j) {
+      auto col = dst.col(j);
+      switch (terms) {
+        case 1: col = wt[0] * src[0]->col(j); break;
+        case 2: col = wt[0] * src[0]->col(j) + wt[1] * src[1]->col(j); break;
+        case 3:
+          col = wt[0] * src[0]->col(j) + wt[1] * src[1]->col(j) + wt[2] * src[2]->col(j);
+          break;
+        default:
+          col = wt[0] * src[0]->col(j) + wt[1] * src[1]->col(j) + wt[2] * src[2]->col(j) +
+                wt[3] * src[3]->col(j);
+      }
+    });
   };
   for (auto member : {&SelfBlocks::D, &SelfBlocks::S, &SelfBlocks::Vdl, &SelfBlocks::Vdm,
                       &SelfBlocks::Vsl, &SelfBlocks::Vsm})

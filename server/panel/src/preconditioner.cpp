@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "body_cache.h"
+#include "parallel_for.h"
 
 namespace vortexd::panel::detail {
 
@@ -17,11 +18,10 @@ void multiply(const Eigen::Ref<const Eigen::MatrixXd>& A,
   const Eigen::Index n = A.rows();
   const Eigen::Index row_block = n <= 4096 ? std::max<Eigen::Index>(1, (n + 1) / 2) : 2048;
   const int blocks = static_cast<int>((n + row_block - 1) / row_block);
-#pragma omp parallel for schedule(static) if (threads > 1 && blocks > 1) num_threads(threads)
-  for (int b = 0; b < blocks; ++b) {
+  parallel_for(blocks, threads, Schedule::fixed(), [&](int b) {
     const Eigen::Index r0 = b * row_block, rows = std::min(row_block, n - r0);
     y.segment(r0, rows).noalias() = A.middleRows(r0, rows) * x;
-  }
+  });
 }
 
 std::shared_ptr<BlockLU> factorize_block(const Eigen::MatrixXd& D, int threads) {
@@ -77,11 +77,10 @@ void BlockLUPreconditioner::add_kutta(const KuttaColumns& kutta, int threads) {
       const Eigen::Index n = blk.size;
       const Eigen::Index row_block = std::max<Eigen::Index>(1, (n + 1) / 2);
       const int parts = static_cast<int>((n + row_block - 1) / row_block);
-#pragma omp parallel for schedule(static) if (threads > 1 && parts > 1) num_threads(threads)
-      for (int p = 0; p < parts; ++p) {
+      parallel_for(parts, threads, Schedule::fixed(), [&](int p) {
         const Eigen::Index r0 = p * row_block, rows = std::min(row_block, n - r0);
         blk.PU.middleRows(r0, rows).noalias() = blk.inverse->middleRows(r0, rows) * U;
-      }
+      });
     } else {
       blk.PU = blk.lu->solve(U);
     }

@@ -16,6 +16,7 @@
 #include "vortexd/panel/format.h"
 #include "vortexd/panel/wake.h"
 #include "workspace_impl.h"
+#include "parallel_for.h"
 
 namespace vortexd::panel {
 
@@ -54,8 +55,12 @@ void check_per_node(const Body& body, const std::vector<std::vector<Vector3>>& p
     if (per_surface[s].size() != body.surfaces[s].node_count())
       bad(field + "[" + num(s) + "]: expected " + num(body.surfaces[s].node_count()) +
           " nodes, got " + num(per_surface[s].size()));
-    for (std::size_t v = 0; v < per_surface[s].size(); ++v)
-      check_bound(per_surface[s][v], limit, field + "[" + num(s) + "][" + num(v) + "]", unit);
+    for (std::size_t v = 0; v < per_surface[s].size(); ++v) {
+      // The field's name only for a bad node: this runs on every node at every step.
+      const Vector3& x = per_surface[s][v];
+      if (x.allFinite() && x.norm() <= limit) continue;
+      check_bound(x, limit, field + "[" + num(s) + "][" + num(v) + "]", unit);
+    }
   }
 }
 
@@ -243,8 +248,9 @@ void convect_wakes(const Context& ctx, State& next, double dt) {
     const double ffr = ctx.options.solver.far_field_ratio;
     const detail::VelocityField field =
         detail::induced_field(world, next, wake, ffr, detail::default_core(ctx));
-#pragma omp parallel for schedule(dynamic, 16) if (ctx.threads > 1) num_threads(ctx.threads)
-    for (std::size_t k = 0; k < free_nodes.size(); ++k) u[k] += field(*free_nodes[k]);
+    detail::parallel_for(static_cast<int>(free_nodes.size()), ctx.threads,
+                         detail::Schedule::dynamic_chunks(16),
+                 [&](int k) { u[k] += field(*free_nodes[k]); });
   }
   for (std::size_t k = 0; k < free_nodes.size(); ++k) *free_nodes[k] += dt * u[k];
 }
@@ -457,8 +463,8 @@ std::vector<Vector3> Solver::flow_velocity(Workspace& workspace, const State& st
   std::vector<Vector3> out(points.size());
   const double ffr = options_.solver.far_field_ratio;
   const detail::VelocityField field = detail::induced_field(world, state, wake, ffr, 0.0);
-#pragma omp parallel for schedule(dynamic, 16) if (ctx.threads > 1) num_threads(ctx.threads)
-  for (std::size_t k = 0; k < points.size(); ++k) out[k] = state.wind + field(points[k]);
+  detail::parallel_for(static_cast<int>(points.size()), ctx.threads, detail::Schedule::dynamic_chunks(16),
+                       [&](int k) { out[k] = state.wind + field(points[k]); });
   return out;
 }
 

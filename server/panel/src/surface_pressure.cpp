@@ -1,6 +1,7 @@
 #include "surface_pressure.h"
 
 #include "body_cache.h"
+#include "parallel_for.h"
 
 namespace vortexd::panel::detail {
 
@@ -34,8 +35,7 @@ std::vector<Vector3> marcov_tangential_velocity(const Context& ctx, const World&
     const Eigen::VectorXd wm = c.Vdm * mu.segment(b0, nbp) + c.Vsm * sigma.segment(b0, nbp);
     for (int i = 0; i < nbp; ++i) w_t[b0 + i] = wl[i] * world.l[b0 + i] + wm[i] * world.m[b0 + i];
   }
-#pragma omp parallel for schedule(dynamic, 8) if (ctx.threads > 1) num_threads(ctx.threads)
-  for (int i = 0; i < n; ++i) {
+  parallel_for(n, ctx.threads, Schedule::dynamic_chunks(8), [&](int i) {
     Vector3 w = system.wake_velocity[i];
     for (int k = 0; k < nk; ++k)
       w += (mu[wake.kutta_list[k].upper] - mu[wake.kutta_list[k].lower]) *
@@ -50,7 +50,7 @@ std::vector<Vector3> marcov_tangential_velocity(const Context& ctx, const World&
     }
     const Vector3& nrm = world.panels[i].normal;
     w_t[i] += w - w.dot(nrm) * nrm;
-  }
+  });
   return w_t;
 }
 
