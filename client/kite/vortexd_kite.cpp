@@ -163,6 +163,11 @@ void add_model_flags(CLI::App& app, Flags& f) {
                  "steered shape exactly)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  app.add_option("--wake-far-field-ratio", o.wake_far_field_ratio,
+                 "far-field ratio of the wake's potential at the kite (0: the engine's "
+                 "far_field_ratio, 5)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app.add_option(
          "--solver-threads", f.solver_threads,
          "panel-method threads (0: all cores for a local daemon, the daemon's default otherwise)")

@@ -496,6 +496,7 @@ panel::Options options(const v1::CreateSessionRequest& r) {
   o.solver.surface_velocity = surface_velocity(s.surface_velocity(), "solver.surface_velocity");
   o.solver.threads = count(s.threads(), "solver.threads", INT_MAX);  // 0: the session's default
   o.solver.mode_table_step = s.mode_table_step();  // >= 0 and finite: Options::validate
+  o.solver.wake_far_field_ratio = s.wake_far_field_ratio();  // likewise
 
   const auto& w = r.wake();
   o.wake.mode = wake_mode(w.mode(), "wake.mode");

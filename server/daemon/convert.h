@@ -22,7 +22,8 @@
 //   that wing; a body without wings needs area > 0 (chord and span default to 1 m, the moment
 //   point to the origin); lift_axis (0, 0, 1), span_axis (0, 1, 0), normalised.
 //   Options: density 1.225, tolerance 1e-10, max_iterations 20000, far_field_ratio 5 (negative:
-//   0 = exact everywhere), wake max_rows 100; threads, mode_table_step (off), row_length and
+//   0 = exact everywhere), wake max_rows 100; threads, mode_table_step (off),
+//   wake_far_field_ratio (0: far_field_ratio; negative refused by validate), row_length and
 //   core_radius 0 stay 0 (the session's default thread count Limits::solver_threads, no mode
 //   table, the engine's automatic values).
 // - Modes: displacement with exactly the body's node count (surfaces' nodes concatenated), split

@@ -116,6 +116,7 @@ struct Config {
   std::string solver = "bicgstab";
   std::string velocity = "maskew";
   double far_field = vp::SolverOptions{}.far_field_ratio;
+  double wake_far_field = vp::SolverOptions{}.wake_far_field_ratio;
   double tolerance = vp::SolverOptions{}.tolerance;
   int max_iterations = vp::SolverOptions{}.max_iterations;
   int threads = 0;
@@ -356,6 +357,9 @@ Setup make_setup(const Config& c, bool is_mesh) {
   if (!c.moment_point.empty()) parse_point(c.moment_point, "--moment-point");
   if (!(c.far_field >= 0.0) || !std::isfinite(c.far_field))
     throw UsageError("--far-field = " + num(c.far_field) + ": must be >= 0 (0 = exact everywhere)");
+  if (!(c.wake_far_field >= 0.0) || !std::isfinite(c.wake_far_field))
+    throw UsageError("--wake-far-field = " + num(c.wake_far_field) +
+                     ": must be >= 0 (0 = the --far-field ratio)");
   if (c.threads < 0) throw UsageError("--threads = " + std::to_string(c.threads) + ": must be >= 0");
   require_positive(c.tolerance, "--tolerance");
   if (c.max_iterations < 1)
@@ -367,6 +371,7 @@ Setup make_setup(const Config& c, bool is_mesh) {
   s.options.solver.surface_velocity =
       c.velocity == "marcov" ? vp::SurfaceVelocity::kMarcov : vp::SurfaceVelocity::kMaskew;
   s.options.solver.far_field_ratio = c.far_field;
+  s.options.solver.wake_far_field_ratio = c.wake_far_field;
   s.options.solver.tolerance = c.tolerance;
   s.options.solver.max_iterations = c.max_iterations;
   s.options.solver.threads = c.threads;
@@ -646,6 +651,10 @@ void add_solver_flags(CLI::App& app, Config& c) {
       ->capture_default_str()->check(CLI::IsMember({"maskew", "marcov"}))->group(g_solver);
   app.add_option("--far-field", c.far_field,
                  "Multipole (up to quadrupole) approximation of a panel beyond this many panel diameters (0 = exact)")
+      ->capture_default_str()->type_name("RATIO")->group(g_solver);
+  app.add_option("--wake-far-field", c.wake_far_field,
+                 "Far-field ratio of the wake rows' potential at the body: a multipole tree over the wake "
+                 "(0 = the --far-field ratio)")
       ->capture_default_str()->type_name("RATIO")->group(g_solver);
   app.add_option("--tolerance", c.tolerance, "BiCGSTAB relative residual tolerance")->type_name("TOL")
       ->capture_default_str()->group(g_solver);

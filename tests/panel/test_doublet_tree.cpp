@@ -155,6 +155,27 @@ TEST(DoubletTree, MatchesThePanelByPanelSumToTheFarFieldsAccuracy) {
   EXPECT_GT(e5, 0.0);  // the expansions are approximations: a zero error means none ran
 }
 
+// Against the exact panel-by-panel sum (no far field at all): what the wake's far-field ratio
+// (SolverOptions::wake_far_field_ratio) costs in accuracy, tree and leaves together.
+TEST(DoubletTree, ErrorAgainstTheExactSumFallsWithTheRatio) {
+  std::mt19937 rng(7);
+  const vd::WakePanels w = make_sheet(40, 18);
+  const std::vector<Vector3> points = cloud(rng, 320);
+  const std::vector<double> exact = evaluate(w, points, 0.0).direct;
+  const double scale = max_abs(exact);
+  double previous = 1.0;
+  for (const double ratio : {2.0, 3.0, 5.0, 10.0}) {
+    const Result r = evaluate(w, points, ratio);
+    const double e = max_diff(r.tree, exact) / scale;
+    std::printf("ratio %4.1f: max error / max potential %.3g (%d expansions, %d panels)\n", ratio,
+                e, r.expansions, r.panels);
+    EXPECT_LT(e, previous) << "ratio " << ratio;
+    if (ratio == 3.0) EXPECT_LT(e, 1e-3);  // vortexd-kite's choice
+    if (ratio == 5.0) EXPECT_LT(e, 5e-4);  // the engine's default
+    previous = e;
+  }
+}
+
 TEST(DoubletTree, NoExpansionsWithoutAFarField) {
   std::mt19937 rng(11);
   const vd::WakePanels w = make_sheet(12, 10);

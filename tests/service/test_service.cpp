@@ -751,6 +751,10 @@ TEST_F(ServiceErrors, InvalidOptionsAreInvalidArgumentNamingTheField) {
        [](v1::CreateSessionRequest& r) {
          r.mutable_solver()->set_far_field_ratio(-std::numeric_limits<double>::infinity());
        }},
+      {"options: solver.wake_far_field_ratio = -1: must be >= 0 and finite",
+       [](v1::CreateSessionRequest& r) { r.mutable_solver()->set_wake_far_field_ratio(-1.0); }},
+      {"options: solver.wake_far_field_ratio = nan: must be >= 0 and finite",
+       [](v1::CreateSessionRequest& r) { r.mutable_solver()->set_wake_far_field_ratio(kNaN); }},
       {"options: solver.threads = 5000: must be <= max_solver_threads = ",
        [](v1::CreateSessionRequest& r) { r.mutable_solver()->set_threads(5000); }},
       // convert.cpp's own messages print with the same formatter

@@ -50,6 +50,7 @@ v1::CreateSessionRequest session_request(const CosimOptions& o, const KiteMesh& 
   r.mutable_wake()->set_max_rows(static_cast<std::uint32_t>(o.wake_max_rows));
   if (o.solver_threads > 0) r.mutable_solver()->set_threads(static_cast<std::uint32_t>(o.solver_threads));
   r.mutable_solver()->set_mode_table_step(o.mode_table_step);
+  r.mutable_solver()->set_wake_far_field_ratio(o.wake_far_field_ratio);
   return r;
 }
 

@@ -181,7 +181,9 @@ class SolverOptions:
     dense_lu; ``tolerance`` (0 = 1e-10); ``max_iterations`` (0 = 20000); ``far_field_ratio``
     (0 = 5, negative = exact everywhere); ``surface_velocity``: maskew | marcov; ``threads``
     (0 = the daemon's --solver-threads); ``mode_table_step`` (0 = off: the amplitude spacing of
-    the influence table of a body with one deformation mode, see the proto)."""
+    the influence table of a body with one deformation mode, see the proto);
+    ``wake_far_field_ratio`` (0 = far_field_ratio: the far field of the wake's potential at the
+    body, see the proto)."""
     linear_solver: str = "bicgstab"
     tolerance: float = 0.0
     max_iterations: int = 0
@@ -189,6 +191,7 @@ class SolverOptions:
     surface_velocity: str = "maskew"
     threads: int = 0
     mode_table_step: float = 0.0
+    wake_far_field_ratio: float = 0.0
 
     def to_proto(self) -> pb.SolverOptions:
         """The vortexd.v1.SolverOptions message."""
@@ -199,7 +202,8 @@ class SolverOptions:
                                 surface_velocity=_enum(self.surface_velocity, _VELOCITY,
                                                        "surface_velocity"),
                                 threads=int(self.threads),
-                                mode_table_step=float(self.mode_table_step))
+                                mode_table_step=float(self.mode_table_step),
+                                wake_far_field_ratio=float(self.wake_far_field_ratio))
 
 
 @dataclass

@@ -78,7 +78,10 @@ Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const Wak
   const int nb = static_cast<int>(ctx.model.bodies().size());
   Eigen::VectorXd wake_rhs = Eigen::VectorXd::Zero(n);
   const PointSet points = PointSet::centroids(world.panels);
-  const DoubletTree frozen_rows(wake, ffr);  // every wake row but the Kutta row
+  const double wake_ffr = ffr > 0 && ctx.options.solver.wake_far_field_ratio > 0
+                              ? ctx.options.solver.wake_far_field_ratio
+                              : ffr;
+  const DoubletTree frozen_rows(wake, wake_ffr);  // every wake row but the Kutta row
   for_each_chunk(n, ctx.threads, [&](int i0, int i1) {
     std::array<double, kChunk> r{}, s{}, d{};
     for (int b = 0; b < nb; ++b) {

@@ -31,6 +31,9 @@ void Options::validate() const {
   if (!(solver.far_field_ratio >= 0) || !std::isfinite(solver.far_field_ratio))
     bad(is("solver.far_field_ratio", solver.far_field_ratio) +
         ": must be >= 0 and finite (0 = exact)");
+  if (!(solver.wake_far_field_ratio >= 0) || !std::isfinite(solver.wake_far_field_ratio))
+    bad(is("solver.wake_far_field_ratio", solver.wake_far_field_ratio) +
+        ": must be >= 0 and finite (0 = solver.far_field_ratio)");
   if (!(solver.mode_table_step >= 0) || !std::isfinite(solver.mode_table_step))
     bad(is("solver.mode_table_step", solver.mode_table_step) +
         ": must be >= 0 and finite (0 = off)");

@@ -60,6 +60,13 @@ struct SolverOptions {
   /// expansion up to the quadrupole (error ~ (d/r)^4) and its velocities the point source or
   /// doublet (error ~ (d/r)^2) (influence.h); 0 = exact everywhere.
   double far_field_ratio = 5.0;
+  /// The far-field ratio of the frozen wake rows' potential at the collocation points: the
+  /// multipole tree over the wake (its nodes expanded beyond this many node diameters) and the
+  /// per-panel far field of its leaves; 0 = far_field_ratio. Ignored (exact) when
+  /// far_field_ratio is 0. Error of the whole sum against the exact one on a kite-sized wake
+  /// (tests/panel/test_doublet_tree.cpp, 40 x 18 panels, 328 points): 9.0e-4 / 6.1e-4 / 2.9e-4
+  /// / 4.4e-5 of the largest potential at 2 / 3 / 5 / 10, and the cost about halves from 5 to 3.
+  double wake_far_field_ratio = 0.0;
   SurfaceVelocity surface_velocity = SurfaceVelocity::kMaskew;
   /// Worker threads of the engine's parallel loops (assembly, wake convection, the LU
   /// factorisation); 0 = all cores. Results do not depend on it.
