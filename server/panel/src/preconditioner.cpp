@@ -18,7 +18,12 @@ void multiply(const Eigen::Ref<const Eigen::MatrixXd>& A,
   const Eigen::Index n = A.rows();
   const Eigen::Index row_block = n <= 4096 ? std::max<Eigen::Index>(1, (n + 1) / 2) : 2048;
   const int blocks = static_cast<int>((n + row_block - 1) / row_block);
-  parallel_for(blocks, threads, Schedule::fixed(), [&](int b) {
+  // Below about a million entries (8 MB) one thread: at the kite's 342 panels a half is about
+  // 10 us of work, and waking the second thread and joining it cost more (in the flight a
+  // third of the products' time was OpenMP's fork and join). The same blocks either way.
+  constexpr Eigen::Index kParallelEntries = Eigen::Index{1} << 20;
+  const int product_threads = A.size() >= kParallelEntries ? threads : 1;
+  parallel_for(blocks, product_threads, Schedule::fixed(), [&](int b) {
     const Eigen::Index r0 = b * row_block, rows = std::min(row_block, n - r0);
     y.segment(r0, rows).noalias() = A.middleRows(r0, rows) * x;
   });
