@@ -24,7 +24,6 @@
 #include <optional>
 #include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "vortexd/client/client.h"
@@ -170,7 +169,7 @@ void add_model_flags(CLI::App& app, Flags& f) {
       ->capture_default_str();
   app.add_option(
          "--solver-threads", f.solver_threads,
-         "panel-method threads (0: all cores for a local daemon, the daemon's default otherwise)")
+         "panel-method threads (0: one for a local daemon, the daemon's default otherwise)")
       ->capture_default_str();
 }
 
@@ -196,11 +195,12 @@ std::unique_ptr<vortexd::client::LocalDaemon> start_local_daemon(Flags& f) {
   if (!f.address.empty()) return nullptr;
   if (f.daemon_binary.empty()) f.daemon_binary = vortexd::client::LocalDaemon::sibling_binary();
   std::vector<std::string> args = {"--log-level", "warn"};
-  // The local daemon serves this one session: give its solver every core (results do not
-  // depend on the thread count; 12 s of flight on 2 cores: 3.2 -> 2.3 s per simulated s).
-  const int threads = f.solver_threads > 0
-                          ? f.solver_threads
-                          : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  // The local daemon serves this one session, whose steps alternate with ours: one solver
+  // thread on one core, this program on the other. At the kite's 342 panels a second solver
+  // thread costs more in waking and joining than it saves (20 s flights on 2 cores, interleaved:
+  // 0.453 / 0.454 s per simulated s on one thread, 0.480 / 0.512 on two). Results do not depend
+  // on the thread count.
+  const int threads = f.solver_threads > 0 ? f.solver_threads : 1;
   args.insert(args.end(), {"--solver-threads", std::to_string(threads)});
   vortexd::client::LocalDaemon::Options lo;
   lo.log_to_stderr = true;
