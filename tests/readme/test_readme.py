@@ -129,9 +129,9 @@ NOT_RUN = {
     "vortexd-kite --aero-before-ode": "the main job's 60 s flight with the coupling order "
                                       "before (a minute or more), for the README's comparison; "
                                       "Readme.MainJob runs the same program",
-    "tests/bench/bench_flight.py --old-rev 7048c17": "a benchmark: builds an old revision and "
-                                                     "flies both builds 60 s (about 5 min), "
-                                                     "timings only",
+    "tests/bench/bench_flight.py --old-rev 7048c17 --time 60 --rounds 2":
+        "a benchmark: builds an old revision and flies both builds 60 s twice (about 8 min), "
+        "timings only",
     "bash deploy/build.sh && sudo bash deploy/systemd/install.sh":
         "installs a systemd unit and /usr/local/bin/vortexd as root and starts it; "
         "Deploy.SystemdUnit and Deploy.SystemdNotify check the unit and its notify protocol",
