@@ -167,9 +167,8 @@ void add_model_flags(CLI::App& app, Flags& f) {
                  "far_field_ratio, 5)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  app.add_option(
-         "--solver-threads", f.solver_threads,
-         "panel-method threads (0: one for a local daemon, the daemon's default otherwise)")
+  app.add_option("--solver-threads", f.solver_threads,
+                 "panel-method threads (0: one for a local daemon, the daemon's default otherwise)")
       ->capture_default_str();
 }
 

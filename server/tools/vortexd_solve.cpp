@@ -652,10 +652,13 @@ void add_solver_flags(CLI::App& app, Config& c) {
   app.add_option("--far-field", c.far_field,
                  "Multipole (up to quadrupole) approximation of a panel beyond this many panel diameters (0 = exact)")
       ->capture_default_str()->type_name("RATIO")->group(g_solver);
-  app.add_option("--wake-far-field", c.wake_far_field,
-                 "Far-field ratio of the wake rows' potential at the body: a multipole tree over the wake "
-                 "(0 = the --far-field ratio)")
-      ->capture_default_str()->type_name("RATIO")->group(g_solver);
+  app.add_option(
+         "--wake-far-field", c.wake_far_field,
+         "Far-field ratio of the wake rows' potential at the body: a multipole tree over the wake "
+         "(0 = the --far-field ratio)")
+      ->capture_default_str()
+      ->type_name("RATIO")
+      ->group(g_solver);
   app.add_option("--tolerance", c.tolerance, "BiCGSTAB relative residual tolerance")->type_name("TOL")
       ->capture_default_str()->group(g_solver);
   app.add_option("--max-iterations", c.max_iterations, "BiCGSTAB iteration limit")->type_name("N")

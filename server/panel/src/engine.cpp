@@ -7,8 +7,8 @@
 #include <cstdint>
 
 #include "body_cache.h"
-#include "vortexd/panel/wake.h"
 #include "parallel_for.h"
+#include "vortexd/panel/wake.h"
 
 namespace vortexd::panel::detail {
 

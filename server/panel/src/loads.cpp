@@ -121,7 +121,9 @@ class Sheets {
 Vector3 Sheets::velocity(const Vector3& p) const {
   using V = __m256d;
   const auto set1 = [](double a) { return _mm256_set1_pd(a); };
-  const auto load = [](const std::vector<double>& v, std::size_t j) { return _mm256_loadu_pd(&v[j]); };
+  const auto load = [](const std::vector<double>& v, std::size_t j) {
+    return _mm256_loadu_pd(&v[j]);
+  };
   V wx = _mm256_setzero_pd(), wy = wx, wz = wx;
   const V px = set1(p.x()), py = set1(p.y()), pz = set1(p.z()), tiny = set1(1e-300);
   for (std::size_t j = 0; j < len_.size(); j += 4) {
@@ -133,8 +135,8 @@ Vector3 Sheets::velocity(const Vector3& p) const {
     const V z = _mm256_fmadd_pd(rx, e2x, _mm256_fmadd_pd(ry, e2y, rz * e2z));
     const V xm = x - len;
     const V r0 = _mm256_fmadd_pd(x, x, z * z), r1 = _mm256_fmadd_pd(xm, xm, z * z);
-    const V ok = _mm256_and_pd(_mm256_cmp_pd(r0, tiny, _CMP_GE_OQ),
-                               _mm256_cmp_pd(r1, tiny, _CMP_GE_OQ));
+    const V ok =
+        _mm256_and_pd(_mm256_cmp_pd(r0, tiny, _CMP_GE_OQ), _mm256_cmp_pd(r1, tiny, _CMP_GE_OQ));
     const V theta = Sleef_atan2d4_u10avx2(z * len, _mm256_fmadd_pd(x, xm, z * z));
     const V coef = load(coef_, j);
     const V a = _mm256_and_pd(ok, coef * set1(0.5) * Sleef_logd4_u10avx2(r0 / r1));

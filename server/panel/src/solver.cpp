@@ -12,11 +12,11 @@
 #include "body_cache.h"
 #include "engine.h"
 #include "linear_solve.h"
+#include "parallel_for.h"
 #include "surface_pressure.h"
 #include "vortexd/panel/format.h"
 #include "vortexd/panel/wake.h"
 #include "workspace_impl.h"
-#include "parallel_for.h"
 
 namespace vortexd::panel {
 
@@ -250,7 +250,7 @@ void convect_wakes(const Context& ctx, State& next, double dt) {
         detail::induced_field(world, next, wake, ffr, detail::default_core(ctx));
     detail::parallel_for(static_cast<int>(free_nodes.size()), ctx.threads,
                          detail::Schedule::dynamic_chunks(16),
-                 [&](int k) { u[k] += field(*free_nodes[k]); });
+                         [&](int k) { u[k] += field(*free_nodes[k]); });
   }
   for (std::size_t k = 0; k < free_nodes.size(); ++k) *free_nodes[k] += dt * u[k];
 }
@@ -463,7 +463,8 @@ std::vector<Vector3> Solver::flow_velocity(Workspace& workspace, const State& st
   std::vector<Vector3> out(points.size());
   const double ffr = options_.solver.far_field_ratio;
   const detail::VelocityField field = detail::induced_field(world, state, wake, ffr, 0.0);
-  detail::parallel_for(static_cast<int>(points.size()), ctx.threads, detail::Schedule::dynamic_chunks(16),
+  detail::parallel_for(static_cast<int>(points.size()), ctx.threads,
+                       detail::Schedule::dynamic_chunks(16),
                        [&](int k) { out[k] = state.wind + field(points[k]); });
   return out;
 }
