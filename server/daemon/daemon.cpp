@@ -139,8 +139,9 @@ void Daemon::Impl::open_sessions() {
     manager.store = store.get();
     manager.rebuild = rebuild_from_request(limits);
     manager.idle_evict_seconds = options.idle_evict_seconds;
-    manager.max_memory_bytes = static_cast<std::size_t>(options.max_memory_mb) << 20;
   }
+  // With a store: eviction above it; without: admission by each session's a-priori peak.
+  manager.max_memory_bytes = static_cast<std::size_t>(options.max_memory_mb) << 20;
   sessions = std::make_unique<session::SessionManager>(limits, manager);
   session::SessionManager* s = sessions.get();
   metrics = std::make_unique<Metrics>(version(), options.replica_id, [s] { return static_cast<double>(s->size()); });

@@ -89,10 +89,10 @@ void check_rules(const DaemonOptions& o, const Checker& c) {
   if (tls && o.tls_cert.empty()) c.fail("tls_cert", o.tls_cert, c("tls_cert") + " and " + c("tls_key") + " go together");
   if (!o.tls_client_ca.empty() && !tls)
     c.fail("tls_client_ca", o.tls_client_ca, c("tls_client_ca") + " needs " + c("tls_cert") + " and " + c("tls_key"));
-  const std::string evict = c("idle_evict_seconds") + " and " + c("max_memory_mb") + " need " + c("data_dir") +
+  // (max_memory_mb without data_dir is an admission budget instead: session_manager.)
+  const std::string evict = c("idle_evict_seconds") + " needs " + c("data_dir") +
                             " (eviction without a store would lose sessions)";
   if (o.idle_evict_seconds > 0 && o.data_dir.empty()) c.fail("idle_evict_seconds", o.idle_evict_seconds, evict);
-  if (o.max_memory_mb > 0 && o.data_dir.empty()) c.fail("max_memory_mb", o.max_memory_mb, evict);
   if (o.threads == 1)
     c.fail("threads", o.threads,
            "must be 0 (2 x " + c("max_sessions") + " + " +

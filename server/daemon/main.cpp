@@ -152,8 +152,10 @@ void add_store_flags(CLI::App& app, DaemonOptions& o) {
       ->check(range(Bounds::idle_evict_seconds))
       ->type_name("SECONDS");
   app.add_option("--max-memory-mb", o.max_memory_mb,
-                 "With --data-dir: evict the least recently used sessions while their estimated "
-                 "memory (state, checkpoints, influence cache) exceeds this; 0 = no budget")
+                 "Memory budget of the sessions. With --data-dir: evict the least recently used "
+                 "while their estimated memory (state, checkpoints, influence cache) exceeds "
+                 "it. Without: refuse a CreateSession (RESOURCE_EXHAUSTED) whose estimated peak "
+                 "does not fit beside the open sessions' peaks. 0 = no budget")
       ->capture_default_str()
       ->check(range(Bounds::max_memory_mb))
       ->type_name("MB");

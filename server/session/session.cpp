@@ -299,6 +299,7 @@ Session::Session(std::string id, SessionSetup setup, const Limits& limits)
     invalid(std::string("options: ") + e.what());
   }
   check_memory(*solver_, *model, wake_panels, limits);
+  reserved_bytes_ = solver_->estimated_peak_bytes();
   workspace_.emplace(solver_->make_workspace());
   now_.state = solver_->initial_state();
   setups_ = std::move(setup.bodies);  // the bodies were moved into the model; modes stay here

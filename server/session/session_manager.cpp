@@ -167,8 +167,10 @@ std::shared_ptr<Session> SessionManager::load(Entry& e) {
 std::shared_ptr<Session> SessionManager::create(SessionSetup setup, const std::string& owner,
                                                 const std::string& recipe) {
   std::string id;
+  std::shared_ptr<Session> session;  // null at the first check
   auto check_limits = [&] {
     if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) full(limits_.max_sessions);
+    if (session && !options_.store && options_.max_memory_bytes > 0) check_budget(*session);
     if (limits_.max_sessions_per_owner > 0) {
       int mine = 0;
       for (const auto& [sid, e] : sessions_) mine += e->owner == owner ? 1 : 0;
@@ -181,7 +183,7 @@ std::shared_ptr<Session> SessionManager::create(SessionSetup setup, const std::s
     id = "s-" + std::to_string(++counter_) + "-" + random_hex64();
   }
   // Building the model can take a while: not under the lock.
-  auto session = std::make_shared<Session>(id, std::move(setup), limits_);
+  session = std::make_shared<Session>(id, std::move(setup), limits_);
   auto e = std::make_shared<Entry>();
   e->id = id;
   e->owner = owner;
@@ -311,6 +313,20 @@ std::size_t SessionManager::memory_bytes() const {
   for (const auto& [id, e] : sessions_)
     if (e->session) n += e->session->memory_bytes();
   return n;
+}
+
+void SessionManager::check_budget(const Session& candidate) const {
+  std::size_t held = 0;
+  for (const auto& [id, e] : sessions_)
+    if (e->session) held += e->session->reserved_bytes();
+  const std::size_t want = candidate.reserved_bytes(), budget = options_.max_memory_bytes;
+  if (want <= budget && held <= budget - want) return;
+  const auto mib = [](std::size_t b) { return std::to_string((b + (1u << 20) - 1) >> 20); };
+  throw SessionError(Code::kResourceExhausted,
+                     "the session would need about " + mib(want) + " MiB at its largest, and the " +
+                         std::to_string(sessions_.size()) + " open sessions hold about " +
+                         mib(held) + " MiB of the daemon's budget of " + mib(budget) +
+                         " MiB (--max-memory-mb): close a session or use fewer panels");
 }
 
 // Evicts least recently used resident sessions (not `keep`, whose call lock the caller holds,

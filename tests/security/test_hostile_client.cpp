@@ -18,6 +18,7 @@
 #include <functional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "daemon_fixture.h"
 
@@ -281,6 +282,50 @@ TEST(HostileClientMemory, ASessionBeyondTheMemoryBudgetIsRefusedBeforeItAllocate
   ASSERT_TRUE(
       stub->ListSessions(vortexd::testing::context().get(), v1::ListSessionsRequest(), &list).ok());
   EXPECT_EQ(list.sessions_size(), 1);
+}
+
+TEST(HostileClientMemory, AMemoryOnlyDaemonAdmitsSessionsWithinItsBudget) {
+  // --max-memory-mb 100 without --data-dir: each 960-panel wing reserves about 40 MiB (five n^2
+  // blocks and its wake), so two fit and a third does not, until one is closed. Without the
+  // budget, sessions that each pass --max-session-memory-mb added up until the OOM killer came.
+  Daemon daemon({"--log-level", "warn", "--max-memory-mb", "100"});
+  auto stub = daemon.stub();
+  v1::CreateSessionRequest wing = small_wing();
+  auto* w = wing.mutable_bodies(0)->mutable_surfaces(0)->mutable_wing();
+  w->set_airfoil_panels(32);
+  w->set_spanwise_panels(30);
+  std::vector<std::string> ids;
+  for (int k = 0; k < 2; ++k) {
+    v1::CreateSessionResponse out;
+    const grpc::Status s = stub->CreateSession(vortexd::testing::context().get(), wing, &out);
+    ASSERT_TRUE(s.ok()) << "session " << k << ": " << s.error_message();
+    ids.push_back(out.session().session_id());
+  }
+  v1::CreateSessionResponse out;
+  const grpc::Status s = stub->CreateSession(vortexd::testing::context().get(), wing, &out);
+  expect_refused(s, grpc::StatusCode::RESOURCE_EXHAUSTED, "the session would need about ");
+  EXPECT_NE(s.error_message().find("the 2 open sessions hold about"), std::string::npos)
+      << s.error_message();
+  EXPECT_NE(s.error_message().find("budget of 100 MiB (--max-memory-mb)"), std::string::npos)
+      << s.error_message();
+  // Nothing was left behind, and the two still step.
+  v1::ListSessionsResponse list;
+  ASSERT_TRUE(
+      stub->ListSessions(vortexd::testing::context().get(), v1::ListSessionsRequest(), &list).ok());
+  EXPECT_EQ(list.sessions_size(), 2);
+  for (const auto& id : ids) {
+    v1::StepRequest r;
+    r.set_session_id(id);
+    r.set_dt(0.01);
+    v1::StepResponse answer;
+    EXPECT_TRUE(stub->Step(vortexd::testing::context().get(), r, &answer).ok());
+  }
+  // Closing one gives its share back.
+  v1::CloseSessionRequest close;
+  close.set_session_id(ids[0]);
+  v1::CloseSessionResponse closed;
+  ASSERT_TRUE(stub->CloseSession(vortexd::testing::context().get(), close, &closed).ok());
+  EXPECT_TRUE(stub->CreateSession(vortexd::testing::context().get(), wing, &out).ok());
 }
 
 namespace {

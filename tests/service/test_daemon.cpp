@@ -204,7 +204,7 @@ TEST(DaemonOptions, EveryNumericFieldOutOfRangeIsNamed) {
     SCOPED_TRACE(f.field);
     const std::string rule = "must be in [" + std::to_string(f.min) + ", " + std::to_string(f.max) + "]";
     DaemonOptions o;
-    o.data_dir = "/tmp/unused";  // max_memory_mb > 0 needs it
+    o.data_dir = "/tmp/unused";  // idle_evict_seconds > 0 needs it
     o.max_solver_threads = Bounds::max_solver_threads.max;  // solver_threads must not exceed it
     f.set(o, f.min);
     EXPECT_FALSE(invalid(o)) << "the minimum is accepted";
@@ -285,7 +285,7 @@ TEST(DaemonOptions, RulesBetweenFieldsNameTheFields) {
     o.tls_client_ca = "ca.pem";
     expect_invalid(o, "tls_client_ca", "tls_client_ca = \"ca.pem\": tls_client_ca needs tls_cert and tls_key");
   }
-  const std::string evict = "idle_evict_seconds and max_memory_mb need data_dir (eviction without a store would lose sessions)";
+  const std::string evict = "idle_evict_seconds needs data_dir (eviction without a store would lose sessions)";
   {
     DaemonOptions o;
     o.idle_evict_seconds = 5;
@@ -295,8 +295,8 @@ TEST(DaemonOptions, RulesBetweenFieldsNameTheFields) {
   }
   {
     DaemonOptions o;
-    o.max_memory_mb = 5;
-    expect_invalid(o, "max_memory_mb", "max_memory_mb = 5: " + evict);
+    o.max_memory_mb = 5;  // without data_dir: an admission budget
+    EXPECT_FALSE(invalid(o));
   }
   const std::string remote = "refusing a non-loopback address without TLS (tls_cert/tls_key) and tokens (auth_tokens); "
                              "pass allow_insecure_remote to accept it";

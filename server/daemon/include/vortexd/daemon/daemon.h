@@ -137,7 +137,9 @@ struct DaemonOptions {
   std::string data_dir;          ///< SQLite store directory; "" = sessions in memory only
   std::string sync = "normal";   ///< "normal" or "full" (an fsync per call)
   double idle_evict_seconds = 0; ///< with data_dir: evict sessions idle this long; 0 = never
-  int max_memory_mb = 0;         ///< with data_dir: memory budget of the sessions; 0 = none
+  /// Memory budget of the sessions, MiB; 0 = none. With data_dir: eviction above it. Without:
+  /// admission (session::ManagerOptions::max_memory_bytes).
+  int max_memory_mb = 0;
   /// Most memory one session may need (panel::Solver::estimated_peak_bytes), MiB; CreateSession
   /// refuses a bigger one (RESOURCE_EXHAUSTED). 0 = three quarters of the machine's memory (the
   /// cgroup's limit if it has one, else MemTotal).
@@ -158,7 +160,7 @@ struct DaemonOptions {
   /// vortexd ("--max-sessions"; what main prints).
   enum class Names { kFields, kFlags };
   /// See the header comment. The rules between fields: tls_cert and tls_key together;
-  /// tls_client_ca needs both; idle_evict_seconds and max_memory_mb need data_dir; a listen
+  /// tls_client_ca needs both; idle_evict_seconds needs data_dir; a listen
   /// address that is not loopback (auth.h is_loopback()) needs TLS and auth_tokens, or
   /// allow_insecure_remote (field() = "listen").
   void validate(Names names = Names::kFields) const;

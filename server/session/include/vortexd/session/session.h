@@ -245,6 +245,10 @@ class Session {
   /// Estimated resident bytes (state, checkpoints, the solver's influence cache); as of the
   /// last completed call, safe without mutex().
   std::size_t memory_bytes() const { return memory_bytes_.load(); }
+  /// The solver's a-priori estimate of the most this session will hold
+  /// (panel::Solver::estimated_peak_bytes), fixed at construction: what a daemon without a store
+  /// admits sessions by (ManagerOptions::max_memory_bytes).
+  std::size_t reserved_bytes() const { return reserved_bytes_; }
 
  private:
   using Snapshot = SessionSnapshot;
@@ -272,6 +276,7 @@ class Session {
   mutable std::mutex published_mutex_;
   Info published_;
   std::atomic<std::size_t> memory_bytes_{0};
+  std::size_t reserved_bytes_ = 0;
 };
 
 /// Rebuilds the SessionSetup of a stored session from its recipe (the bytes the creator handed
@@ -282,7 +287,10 @@ struct ManagerOptions {
   Store* store = nullptr;       ///< not owned; null = sessions live in memory only
   Rebuild rebuild;              ///< required with a store
   double idle_evict_seconds = 0;   ///< > 0 (store only): drop sessions idle that long from memory
-  std::size_t max_memory_bytes = 0;  ///< > 0 (store only): evict least recently used above it
+  /// > 0: the sessions' memory budget. With a store, the least recently used are evicted while
+  /// their estimated memory exceeds it. Without one, create() refuses (kResourceExhausted) a
+  /// session whose reserved_bytes(), added to those of the sessions it holds, would exceed it.
+  std::size_t max_memory_bytes = 0;
 };
 
 /// Owns the sessions; thread-safe.
@@ -294,6 +302,9 @@ struct ManagerOptions {
 ///   Rebuild -> Session) and puts its snapshot and checkpoints back; a session whose records are
 ///   corrupt, truncated or do not fit its model stays listed and answers kDataLoss on every
 ///   call except close(); the others are served as usual.
+/// - Without a store, max_memory_bytes is an admission budget: create() refuses a session whose
+///   a-priori peak (Session::reserved_bytes) does not fit beside the others' (kResourceExhausted,
+///   naming both figures and the budget); close() gives its share back.
 /// - A session may be evicted from memory (idle longer than idle_evict_seconds, or the least
 ///   recently used while the estimated memory exceeds max_memory_bytes; never one in a call):
 ///   it stays in the store and is rebuilt, bit for bit, by its next acquire().
@@ -346,6 +357,9 @@ class SessionManager {
   std::shared_ptr<Entry> entry(const std::string& id) const;
   std::shared_ptr<Session> load(Entry& e);  // e.call locked
   void enforce_budget(const Entry* keep);
+  /// Without a store: refuses `candidate` if its reserved bytes do not fit the budget beside
+  /// the held sessions' (mutex_ locked).
+  void check_budget(const Session& candidate) const;
   void sweeper();
 
   Limits limits_;
