@@ -126,7 +126,8 @@ void add_lifecycle_flags(CLI::App& app, DaemonOptions& o) {
       ->type_name("ID");
   app.add_option("--metrics-listen", o.metrics_listen,
                  "Serve Prometheus metrics over HTTP at http://ADDR/metrics (e.g. 127.0.0.1:9464; "
-                 "port 0 picks a free one); empty = off")
+                 "port 0 picks a free one; not loopback: needs --allow-insecure-remote, the "
+                 "endpoint has no TLS and no tokens); empty = off")
       ->type_name("ADDR");
   app.add_option("--metrics-port-file", o.metrics_port_file,
                  "Write the bound metrics TCP port (decimal, one line) to this file")
@@ -179,7 +180,7 @@ void add_security_flags(CLI::App& app, DaemonOptions& o) {
       ->type_name("PEM");
   app.add_flag("--allow-insecure-remote", o.allow_insecure_remote,
                "Allow a non-loopback --listen address without TLS and tokens (e.g. behind a router "
-               "or service mesh that provides both)");
+               "or service mesh that provides both), and a non-loopback --metrics-listen");
   app.add_option("--log-level", o.log_level, "Log level on stderr (key=value lines); debug logs every call")
       ->capture_default_str()
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))

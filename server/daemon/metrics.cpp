@@ -2,12 +2,13 @@
 
 #include <netdb.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/socket.h>
-#include <sys/time.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <charconv>
 #include <cstdio>
@@ -155,7 +156,8 @@ MetricsServer::MetricsServer(const std::string& address, const Metrics& metrics)
     throw std::runtime_error("metrics address '" + address + "': " + gai_strerror(rc));
   std::string error = "no address";
   for (addrinfo* a = found; a && fd_ < 0; a = a->ai_next) {
-    const int fd = socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC, a->ai_protocol);
+    // Non-blocking: serve() accepts until EAGAIN.
+    const int fd = socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC | SOCK_NONBLOCK, a->ai_protocol);
     if (fd < 0) {
       error = failed("socket");
       continue;
@@ -165,7 +167,7 @@ MetricsServer::MetricsServer(const std::string& address, const Metrics& metrics)
       error = failed("setsockopt(SO_REUSEADDR)");
     else if (bind(fd, a->ai_addr, a->ai_addrlen) != 0)
       error = failed("bind");
-    else if (listen(fd, 16) != 0)
+    else if (listen(fd, 64) != 0)
       error = failed("listen");
     else
       fd_ = fd;
@@ -192,40 +194,96 @@ MetricsServer::~MetricsServer() {
   close_checked(fd_);
 }
 
-void MetricsServer::serve() {
-  while (!stopping_) {
-    const int fd = accept4(fd_, nullptr, nullptr, SOCK_CLOEXEC);
-    if (fd < 0) {
-      if (stopping_) break;
-      if (errno == EINTR || errno == ECONNABORTED) continue;
-      if (errno == EINVAL) break;  // the socket was shut down
-      usleep(10000);               // EMFILE and friends: do not spin
-      continue;
-    }
-    answer(fd);
-    close_checked(fd);
-  }
+namespace {
+
+constexpr std::size_t kMaxConnections = 64;   // more wait in the listen backlog
+constexpr std::size_t kMaxRequestBytes = 16384;
+constexpr auto kConnectionDeadline = std::chrono::seconds(2);
+
+bool request_complete(const std::string& r) {
+  return r.find("\r\n\r\n") != std::string::npos || r.find("\n\n") != std::string::npos ||
+         r.size() >= kMaxRequestBytes;
 }
 
-void MetricsServer::answer(int fd) const {
-  timeval timeout{2, 0};
-  // Without the timeouts a client that sends nothing would hold the (only) serving thread.
-  if (setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout) != 0) {
-    report("setsockopt(SO_RCVTIMEO)");
-    return;
+}  // namespace
+
+// One thread, every connection at once: poll(2) over the listening socket and up to
+// kMaxConnections non-blocking connections, each closed after its answer or kConnectionDeadline
+// after it was accepted, whichever comes first. A client that trickles its request (a byte a
+// second) or never reads the answer holds one slot for at most that long, never the endpoint.
+void MetricsServer::serve() {
+  struct Connection {
+    int fd;
+    std::string in, out;
+    std::size_t sent = 0;
+    bool answering = false;
+    std::chrono::steady_clock::time_point deadline;
+  };
+  std::vector<Connection> open;
+  std::vector<pollfd> fds;
+  while (!stopping_) {
+    fds.clear();
+    fds.push_back({fd_, static_cast<short>(open.size() < kMaxConnections ? POLLIN : 0), 0});
+    const auto now = std::chrono::steady_clock::now();
+    auto wake = now + std::chrono::milliseconds(200);  // to see stopping_
+    for (const Connection& c : open) {
+      fds.push_back({c.fd, static_cast<short>(c.answering ? POLLOUT : POLLIN), 0});
+      wake = std::min(wake, c.deadline);
+    }
+    const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(wake - now).count();
+    const int ready = poll(fds.data(), fds.size(), static_cast<int>(std::max<long long>(0, wait)));
+    if (stopping_) break;
+    if (ready < 0 && errno != EINTR) {
+      report("poll");
+      usleep(10000);
+      continue;
+    }
+    // Existing connections first (their pollfd follows the listening socket's, in order).
+    const auto after = std::chrono::steady_clock::now();
+    std::vector<Connection> kept;
+    kept.reserve(open.size() + 1);
+    for (std::size_t k = 0; k < open.size(); ++k) {
+      Connection& c = open[k];
+      const short events = fds[k + 1].revents;
+      bool done = false;
+      if (!c.answering && (events & (POLLIN | POLLHUP | POLLERR))) {
+        char buf[2048];
+        const ssize_t n = recv(c.fd, buf, sizeof buf, MSG_DONTWAIT);
+        if (n > 0) c.in.append(buf, static_cast<std::size_t>(n));
+        if (n < 0 && errno != EAGAIN && errno != EINTR) {
+          done = true;  // reset
+        } else if (n == 0 && c.in.empty()) {
+          done = true;  // closed without asking
+        } else if (n == 0 || (n > 0 && request_complete(c.in))) {
+          c.out = reply(c.in);  // complete, or half-closed after part of a request
+          c.answering = true;
+        }
+      } else if (c.answering && (events & (POLLOUT | POLLHUP | POLLERR))) {
+        const ssize_t n =
+            send(c.fd, c.out.data() + c.sent, c.out.size() - c.sent, MSG_NOSIGNAL | MSG_DONTWAIT);
+        if (n > 0) c.sent += static_cast<std::size_t>(n);
+        else if (errno != EAGAIN && errno != EINTR) done = true;
+        if (c.sent == c.out.size()) done = true;
+      }
+      if (done || after >= c.deadline) {
+        close_checked(c.fd);
+        continue;
+      }
+      kept.push_back(std::move(c));
+    }
+    open = std::move(kept);
+    if (fds[0].revents & POLLIN) {
+      while (open.size() < kMaxConnections) {
+        const int fd = accept4(fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
+        if (fd < 0) break;  // EAGAIN: none left; EMFILE and friends: next round
+        open.push_back({fd, {}, {}, 0, false, after + kConnectionDeadline});
+      }
+    }
   }
-  if (setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &timeout, sizeof timeout) != 0) {
-    report("setsockopt(SO_SNDTIMEO)");
-    return;
-  }
-  std::string request;
-  char buf[2048];
-  while (request.find("\r\n\r\n") == std::string::npos && request.find("\n\n") == std::string::npos &&
-         request.size() < 16384) {
-    const ssize_t n = recv(fd, buf, sizeof buf, 0);
-    if (n <= 0) break;
-    request.append(buf, static_cast<std::size_t>(n));
-  }
+  for (const Connection& c : open) close_checked(c.fd);
+}
+
+std::string MetricsServer::reply(const std::string& request) const {
   const auto line_end = request.find_first_of("\r\n");
   const std::string line = request.substr(0, line_end);
   const auto sp1 = line.find(' ');
@@ -249,15 +307,10 @@ void MetricsServer::answer(int fd) const {
     type = "text/plain";
     body = "not found; metrics at /metrics\n";
   }
-  std::string reply = "HTTP/1.1 " + status + "\r\nContent-Type: " + type +
-                      "\r\nContent-Length: " + std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n";
-  if (method != "HEAD") reply += body;
-  std::size_t off = 0;
-  while (off < reply.size()) {
-    const ssize_t n = send(fd, reply.data() + off, reply.size() - off, MSG_NOSIGNAL);
-    if (n <= 0) break;
-    off += static_cast<std::size_t>(n);
-  }
+  std::string out = "HTTP/1.1 " + status + "\r\nContent-Type: " + type +
+                    "\r\nContent-Length: " + std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n";
+  if (method != "HEAD") out += body;
+  return out;
 }
 
 }  // namespace vortexd::daemon

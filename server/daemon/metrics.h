@@ -15,10 +15,12 @@
 //     build_info{version,replica}        gauge     always 1
 //   Label values are escaped (backslash, quote, newline) as the format requires.
 // - MetricsServer listens on host:port (IPv4 "127.0.0.1:9464", IPv6 "[::1]:9464", port 0 picks a
-//   free one, see port()) and answers, one connection at a time on one thread, GET /metrics with
-//   Metrics::render() (Content-Type text/plain; version=0.0.4), GET / with a one-line pointer,
-//   other paths 404, other methods 405. Every connection is closed after one answer; a client
-//   that sends nothing for 2 s is dropped. The constructor throws std::runtime_error when the
+//   free one, see port()) and answers GET /metrics with Metrics::render() (Content-Type
+//   text/plain; version=0.0.4), GET / with a one-line pointer, other paths 404, other methods
+//   405. One thread serves up to 64 connections at once (poll(2), non-blocking); more wait in the
+//   listen backlog. Every connection is closed after one answer, and 2 s after it was accepted
+//   in any case: a client that trickles its request or never reads holds one slot that long,
+//   and never blocks another client's scrape. The constructor throws std::runtime_error when the
 //   address cannot be parsed or bound. The destructor stops the thread (bounded: it closes the
 //   listening socket, which ends accept()).
 #pragma once
@@ -85,7 +87,8 @@ class MetricsServer {
 
  private:
   void serve();
-  void answer(int fd) const;
+  /// The HTTP answer to one request (its bytes as read).
+  std::string reply(const std::string& request) const;
 
   const Metrics& metrics_;
   int fd_ = -1;

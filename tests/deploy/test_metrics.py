@@ -9,6 +9,8 @@
    NOT_FOUND and INVALID_ARGUMENT; histograms: cumulative buckets, +Inf = _count = steps,
    iterations of a BiCGSTAB solve > 0.
 3. Other paths are 404, POST is 405.
+5. Slow clients (a byte at a time, or nothing) neither delay a scrape beyond 1 s nor stay
+   connected beyond the server's 2 s per connection.
 4. vortexd-health: SERVING -> exit 0 (whole server and vortexd.v1.Aerodynamics); an unknown
    service -> 1; nothing listening -> 1; after SIGTERM drain (NOT_SERVING or gone) -> 1.
 """
@@ -51,6 +53,46 @@ def parse(body):
         key, value = line.rsplit(" ", 1)
         values[key] = float(value)
     return values
+
+
+def slow_clients(port):
+    """5. Clients that trickle their request a byte at a time, or send nothing, do not hold the
+    endpoint: scrapes beside twelve of them answer within a bound, and the server drops each
+    of them 2 s after it was accepted."""
+    import socket
+    import time
+    attackers = []
+    for k in range(12):
+        s = socket.create_connection(("127.0.0.1", port), timeout=5)
+        attackers.append(s)
+    request = b"GET /metrics HTTP/1.1\r\nHost: x\r\n\r\n"
+    start = time.monotonic()
+    worst = 0.0
+    for r in range(6):
+        for k, s in enumerate(attackers[:6]):  # half of them trickle, half are silent
+            try:
+                s.send(request[r:r + 1])
+            except OSError:
+                pass
+        t0 = time.monotonic()
+        status, _, body = scrape(port)
+        worst = max(worst, time.monotonic() - t0)
+        check(status == 200 and "vortexd_sessions_open" in body, f"scrape {r} beside slow clients: {status}")
+        time.sleep(0.2)
+    check(worst < 1.0, f"a scrape beside twelve slow clients took {worst:.3f} s (bound 1 s)")
+    # Every attacker is dropped once 2 s have passed since its accept (give it 1.5 s more).
+    time.sleep(max(0.0, 3.5 - (time.monotonic() - start)))
+    for k, s in enumerate(attackers):
+        s.settimeout(2)
+        try:
+            data = s.recv(4096)
+            check(data == b"", f"slow client {k}: expected the server to close, got {data[:40]!r}")
+        except (ConnectionResetError, BrokenPipeError):
+            pass
+        except socket.timeout:
+            check(False, f"slow client {k} still open 3.5 s after it connected")
+        s.close()
+    print(f"slow clients: worst scrape {worst * 1000:.1f} ms beside 12 slow connections; all dropped")
 
 
 def main():
@@ -128,6 +170,7 @@ def main():
 
         check(scrape(mport, "/nope")[0] == 404, "GET /nope is 404")
         check(scrape(mport, "/metrics", "POST")[0] == 405, "POST /metrics is 405")
+        slow_clients(mport)
 
         def probe(*args):
             p = subprocess.run([a.health, *args, "--timeout", "3"], capture_output=True, text=True)

@@ -315,6 +315,26 @@ TEST(DaemonOptions, RulesBetweenFieldsNameTheFields) {
     o.allow_insecure_remote = true;
     EXPECT_FALSE(invalid(o)) << "asked for";
   }
+  // The metrics endpoint has no TLS and no tokens: not loopback only when asked for.
+  const std::string metrics = "refusing a non-loopback metrics address (the endpoint has no TLS and no tokens); "
+                              "pass allow_insecure_remote to accept it";
+  for (const char* address : {"0.0.0.0:0", "[::]:9464", "10.0.0.1:9464"}) {
+    DaemonOptions o;
+    o.metrics_listen = address;
+    expect_invalid(o, "metrics_listen", "metrics_listen = \"" + std::string(address) + "\": " + metrics);
+    o.listen = "0.0.0.0:50051";  // TLS and tokens on the gRPC port do not cover it
+    o.tls_cert = "c.pem";
+    o.tls_key = "k.pem";
+    o.auth_tokens = "tokens.txt";
+    expect_invalid(o, "metrics_listen", "metrics_listen = \"" + std::string(address) + "\": " + metrics);
+    o.allow_insecure_remote = true;
+    EXPECT_FALSE(invalid(o)) << "asked for";
+  }
+  for (const char* address : {"127.0.0.1:0", "[::1]:9464", "localhost:9464"}) {
+    DaemonOptions o;
+    o.metrics_listen = address;
+    EXPECT_FALSE(invalid(o)) << address;
+  }
 }
 
 TEST(DaemonOptions, FlagNamesGiveTheMessagesOfTheBinary) {

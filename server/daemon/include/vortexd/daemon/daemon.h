@@ -131,7 +131,9 @@ struct DaemonOptions {
   int max_message_bytes = session::Limits{}.max_message_bytes;  ///< received and sent, bytes
   int max_sessions_per_owner = session::Limits{}.max_sessions_per_owner;  ///< 0 = max_sessions only
   // Metrics
-  std::string metrics_listen;     ///< host:port of the Prometheus endpoint; "" = off
+  /// host:port of the Prometheus endpoint; "" = off. Not loopback: needs allow_insecure_remote
+  /// (the endpoint has no TLS and no tokens).
+  std::string metrics_listen;
   std::string metrics_port_file;  ///< its bound port is written here; "" = none
   // Store
   std::string data_dir;          ///< SQLite store directory; "" = sessions in memory only
@@ -149,7 +151,8 @@ struct DaemonOptions {
   // Security
   std::string auth_tokens;  ///< token file ("owner token" lines); "" = no authentication
   std::string tls_cert, tls_key, tls_client_ca;  ///< PEM files; cert and key together
-  bool allow_insecure_remote = false;  ///< allow a non-loopback listen without TLS and tokens
+  /// allow a non-loopback listen without TLS and tokens, and a non-loopback metrics_listen
+  bool allow_insecure_remote = false;
   // Logging: validated and reported here; the process applies it (main configures spdlog).
   std::string log_level = "info";  ///< trace, debug, info, warn, error
 
@@ -162,7 +165,8 @@ struct DaemonOptions {
   /// See the header comment. The rules between fields: tls_cert and tls_key together;
   /// tls_client_ca needs both; idle_evict_seconds needs data_dir; a listen
   /// address that is not loopback (auth.h is_loopback()) needs TLS and auth_tokens, or
-  /// allow_insecure_remote (field() = "listen").
+  /// allow_insecure_remote (field() = "listen"); a metrics_listen that is not loopback needs
+  /// allow_insecure_remote (field() = "metrics_listen").
   void validate(Names names = Names::kFields) const;
 
   /// The session limits these options set.
