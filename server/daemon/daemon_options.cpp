@@ -108,11 +108,13 @@ void check_rules(const DaemonOptions& o, const Checker& c) {
                c("auth_tokens") + "); pass " + c("allow_insecure_remote") + " to accept it");
   // The metrics endpoint has neither TLS nor tokens: a non-loopback address must be asked for.
   // (An address that is not host:port at all fails at start, metrics_listen_failed.)
-  const bool metrics_host = !o.metrics_listen.empty() && o.metrics_listen.find(':') != std::string::npos;
+  const bool metrics_host =
+      !o.metrics_listen.empty() && o.metrics_listen.find(':') != std::string::npos;
   if (metrics_host && !is_loopback(o.metrics_listen) && !o.allow_insecure_remote)
-    c.fail("metrics_listen", o.metrics_listen,
-           "refusing a non-loopback metrics address (the endpoint has no TLS and no tokens); pass " +
-               c("allow_insecure_remote") + " to accept it");
+    c.fail(
+        "metrics_listen", o.metrics_listen,
+        "refusing a non-loopback metrics address (the endpoint has no TLS and no tokens); pass " +
+            c("allow_insecure_remote") + " to accept it");
 }
 
 }  // namespace

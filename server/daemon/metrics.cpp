@@ -8,9 +8,9 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cmath>
-#include <charconv>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
@@ -157,7 +157,8 @@ MetricsServer::MetricsServer(const std::string& address, const Metrics& metrics)
   std::string error = "no address";
   for (addrinfo* a = found; a && fd_ < 0; a = a->ai_next) {
     // Non-blocking: serve() accepts until EAGAIN.
-    const int fd = socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC | SOCK_NONBLOCK, a->ai_protocol);
+    const int fd =
+        socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC | SOCK_NONBLOCK, a->ai_protocol);
     if (fd < 0) {
       error = failed("socket");
       continue;
@@ -167,8 +168,7 @@ MetricsServer::MetricsServer(const std::string& address, const Metrics& metrics)
       error = failed("setsockopt(SO_REUSEADDR)");
     else if (bind(fd, a->ai_addr, a->ai_addrlen) != 0)
       error = failed("bind");
-    else if (listen(fd, 64) != 0)
-      error = failed("listen");
+    else if (listen(fd, 64) != 0) error = failed("listen");
     else
       fd_ = fd;
     if (fd_ != fd) close_checked(fd);
@@ -196,7 +196,7 @@ MetricsServer::~MetricsServer() {
 
 namespace {
 
-constexpr std::size_t kMaxConnections = 64;   // more wait in the listen backlog
+constexpr std::size_t kMaxConnections = 64;  // more wait in the listen backlog
 constexpr std::size_t kMaxRequestBytes = 16384;
 constexpr auto kConnectionDeadline = std::chrono::seconds(2);
 
@@ -250,10 +250,10 @@ void MetricsServer::serve() {
         char buf[2048];
         const ssize_t n = recv(c.fd, buf, sizeof buf, MSG_DONTWAIT);
         if (n > 0) c.in.append(buf, static_cast<std::size_t>(n));
-        if (n < 0 && errno != EAGAIN && errno != EINTR) {
-          done = true;  // reset
-        } else if (n == 0 && c.in.empty()) {
-          done = true;  // closed without asking
+        const bool reset = n < 0 && errno != EAGAIN && errno != EINTR;
+        const bool silent_close = n == 0 && c.in.empty();
+        if (reset || silent_close) {
+          done = true;
         } else if (n == 0 || (n > 0 && request_complete(c.in))) {
           c.out = reply(c.in);  // complete, or half-closed after part of a request
           c.answering = true;
@@ -308,7 +308,8 @@ std::string MetricsServer::reply(const std::string& request) const {
     body = "not found; metrics at /metrics\n";
   }
   std::string out = "HTTP/1.1 " + status + "\r\nContent-Type: " + type +
-                    "\r\nContent-Length: " + std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n";
+                    "\r\nContent-Length: " + std::to_string(body.size()) +
+                    "\r\nConnection: close\r\n\r\n";
   if (method != "HEAD") out += body;
   return out;
 }

@@ -204,7 +204,7 @@ TEST(DaemonOptions, EveryNumericFieldOutOfRangeIsNamed) {
     SCOPED_TRACE(f.field);
     const std::string rule = "must be in [" + std::to_string(f.min) + ", " + std::to_string(f.max) + "]";
     DaemonOptions o;
-    o.data_dir = "/tmp/unused";  // idle_evict_seconds > 0 needs it
+    o.data_dir = "/tmp/unused";                             // idle_evict_seconds > 0 needs it
     o.max_solver_threads = Bounds::max_solver_threads.max;  // solver_threads must not exceed it
     f.set(o, f.min);
     EXPECT_FALSE(invalid(o)) << "the minimum is accepted";
@@ -285,7 +285,8 @@ TEST(DaemonOptions, RulesBetweenFieldsNameTheFields) {
     o.tls_client_ca = "ca.pem";
     expect_invalid(o, "tls_client_ca", "tls_client_ca = \"ca.pem\": tls_client_ca needs tls_cert and tls_key");
   }
-  const std::string evict = "idle_evict_seconds needs data_dir (eviction without a store would lose sessions)";
+  const std::string evict =
+      "idle_evict_seconds needs data_dir (eviction without a store would lose sessions)";
   {
     DaemonOptions o;
     o.idle_evict_seconds = 5;
@@ -316,17 +317,20 @@ TEST(DaemonOptions, RulesBetweenFieldsNameTheFields) {
     EXPECT_FALSE(invalid(o)) << "asked for";
   }
   // The metrics endpoint has no TLS and no tokens: not loopback only when asked for.
-  const std::string metrics = "refusing a non-loopback metrics address (the endpoint has no TLS and no tokens); "
-                              "pass allow_insecure_remote to accept it";
+  const std::string metrics =
+      "refusing a non-loopback metrics address (the endpoint has no TLS and no tokens); "
+      "pass allow_insecure_remote to accept it";
   for (const char* address : {"0.0.0.0:0", "[::]:9464", "10.0.0.1:9464"}) {
     DaemonOptions o;
     o.metrics_listen = address;
-    expect_invalid(o, "metrics_listen", "metrics_listen = \"" + std::string(address) + "\": " + metrics);
+    expect_invalid(o, "metrics_listen",
+                   "metrics_listen = \"" + std::string(address) + "\": " + metrics);
     o.listen = "0.0.0.0:50051";  // TLS and tokens on the gRPC port do not cover it
     o.tls_cert = "c.pem";
     o.tls_key = "k.pem";
     o.auth_tokens = "tokens.txt";
-    expect_invalid(o, "metrics_listen", "metrics_listen = \"" + std::string(address) + "\": " + metrics);
+    expect_invalid(o, "metrics_listen",
+                   "metrics_listen = \"" + std::string(address) + "\": " + metrics);
     o.allow_insecure_remote = true;
     EXPECT_FALSE(invalid(o)) << "asked for";
   }
