@@ -127,8 +127,8 @@ struct CosimOptions {
   /// differ from exact rebuilds by about 1e-5 (tests/kite/test_mode_table.cpp).
   double mode_table_step = 0.05;
   /// Far-field ratio of the wake's potential at the kite (SolverOptions.wake_far_field_ratio; 0 =
-  /// the engine's far_field_ratio, 5). At 3 the wake term costs about half as much; the 60 s
-  /// flight's figures move by less than 1e-4 relative (README, "The kite").
+  /// the engine's far_field_ratio, 5). At 3 the wake term costs about half as much; a 20 s
+  /// flight's figures move by at most 4e-5 relative (README, "Performance").
   double wake_far_field_ratio = 3.0;
   bool implicit_added_mass = true;  ///< see the header comment; false: plain explicit coupling
   /// Order of a master step (see the header, "Coupling order"): true, the kite-tether ODE
