@@ -43,6 +43,15 @@ v1::CreateSessionRequest small_wing(const std::string& label = "hostile") {
   return r;
 }
 
+/// small_wing() with more panels (airfoil x spanwise, plus the tip caps).
+v1::CreateSessionRequest wing_of(int airfoil_panels, int spanwise_panels) {
+  v1::CreateSessionRequest r = small_wing();
+  auto* w = r.mutable_bodies(0)->mutable_surfaces(0)->mutable_wing();
+  w->set_airfoil_panels(airfoil_panels);
+  w->set_spanwise_panels(spanwise_panels);
+  return r;
+}
+
 void expect_refused(const grpc::Status& s, grpc::StatusCode code, const std::string& names) {
   EXPECT_EQ(s.error_code(), code) << s.error_message();
   EXPECT_NE(s.error_message().find(names), std::string::npos)
@@ -266,10 +275,7 @@ TEST(HostileClientMemory, ASessionBeyondTheMemoryBudgetIsRefusedBeforeItAllocate
   // doubles: system matrix, D, S, the LU and the rest shape's LU of a steerable body).
   Daemon daemon({"--log-level", "warn", "--max-session-memory-mb", "256"});
   auto stub = daemon.stub();
-  v1::CreateSessionRequest big = small_wing();
-  auto* w = big.mutable_bodies(0)->mutable_surfaces(0)->mutable_wing();
-  w->set_airfoil_panels(48);
-  w->set_spanwise_panels(60);
+  const v1::CreateSessionRequest big = wing_of(48, 60);
   v1::CreateSessionResponse out;
   const grpc::Status s = stub->CreateSession(vortexd::testing::context().get(), big, &out);
   expect_refused(s, grpc::StatusCode::RESOURCE_EXHAUSTED, "the session would need about ");
@@ -290,10 +296,7 @@ TEST(HostileClientMemory, AMemoryOnlyDaemonAdmitsSessionsWithinItsBudget) {
   // budget, sessions that each pass --max-session-memory-mb added up until the OOM killer came.
   Daemon daemon({"--log-level", "warn", "--max-memory-mb", "100"});
   auto stub = daemon.stub();
-  v1::CreateSessionRequest wing = small_wing();
-  auto* w = wing.mutable_bodies(0)->mutable_surfaces(0)->mutable_wing();
-  w->set_airfoil_panels(32);
-  w->set_spanwise_panels(30);
+  const v1::CreateSessionRequest wing = wing_of(32, 30);
   std::vector<std::string> ids;
   for (int k = 0; k < 2; ++k) {
     v1::CreateSessionResponse out;
