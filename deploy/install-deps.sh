@@ -18,6 +18,8 @@ packages=(
   clang-format clang-tidy git
   # the commands of deploy/README.md (metrics), run by tests/readme
   curl
+  # the raw HTTP/2 attacker of tests/security/test_starvation.py
+  python3-h2
 )
 
 missing=()

@@ -84,6 +84,18 @@ std::vector<std::string> TokenTable::owners() const {
   return {s.begin(), s.end()};
 }
 
+std::optional<std::string> owner_of_call(const TokenTable& tokens,
+                                         const std::vector<std::string_view>& authorization,
+                                         std::string* error) {
+  std::optional<std::string> owner;
+  for (const std::string_view value : authorization) owner = tokens.owner_of(value);
+  if (authorization.empty())
+    *error = "missing credentials: send the metadata \"authorization: Bearer <token>\"";
+  else if (authorization.size() > 1 || !owner) *error = "invalid credentials: unknown bearer token";
+  else return owner;
+  return std::nullopt;
+}
+
 bool is_loopback(const std::string& address) {
   // A unix domain socket is reachable from this machine only (its file's permissions decide who).
   if (address.rfind("unix:", 0) == 0 || address.rfind("unix-abstract:", 0) == 0) return true;

@@ -10,6 +10,8 @@
 //   "Bearer <token>" (scheme case-insensitive, one space) with a known token, nullopt otherwise.
 //   The comparison reads every stored token in full (constant time in the token's bytes), so
 //   response times do not reveal how much of a guess was right.
+// - owner_of_call(tokens, values, &error): the same for a whole call (all its authorization
+//   values); the gRPC service and reflection both use it.
 // - is_loopback(address): true when the host of host:port is localhost, 127.0.0.0/8 or ::1
 //   (bracketed or not), and for unix: and unix-abstract: addresses (local by construction).
 //   Any other host, including 0.0.0.0 and [::], is remote.
@@ -37,6 +39,14 @@ class TokenTable {
  private:
   std::vector<std::pair<std::string, std::string>> entries_;  ///< token, owner
 };
+
+/// Who a call is: `authorization` holds every value of its "authorization" metadata, in
+/// order. The owner for exactly one value with a known token; otherwise nullopt, and `error`
+/// (not null) gets the UNAUTHENTICATED message ("missing credentials: ..." for none, "invalid
+/// credentials: unknown bearer token" for an unknown token or more than one value).
+std::optional<std::string> owner_of_call(const TokenTable& tokens,
+                                         const std::vector<std::string_view>& authorization,
+                                         std::string* error);
 
 bool is_loopback(const std::string& address);
 

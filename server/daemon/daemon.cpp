@@ -13,7 +13,6 @@
 #include <string>
 #include <thread>
 
-#include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/resource_quota.h>
@@ -21,6 +20,7 @@
 
 #include "auth.h"
 #include "metrics.h"
+#include "reflection_service.h"
 #include "service.h"
 #include "systemd_notify.h"
 #include "vortexd/session/store.h"
@@ -28,6 +28,11 @@
 namespace vortexd::daemon {
 
 namespace {
+
+/// HTTP/2 streams one connection may have open at once (SETTINGS_MAX_CONCURRENT_STREAMS): a
+/// client's further calls wait in its own channel. It bounds what one connection can make the
+/// daemon hold (requests of up to --max-message-bytes, unread answers, idle streams).
+constexpr int kMaxStreamsPerConnection = 32;
 
 bool read_file(const std::string& path, std::string* out) {
   std::ifstream in(path, std::ios::binary);
@@ -102,9 +107,12 @@ struct Daemon::Impl {
   const SystemdNotifier systemd;
   std::unique_ptr<Metrics> metrics;
   std::unique_ptr<AerodynamicsService> service;
+  std::unique_ptr<ReflectionService> reflection;
   std::unique_ptr<MetricsServer> metrics_server;
   std::unique_ptr<grpc::Server> server;
   grpc::HealthCheckServiceInterface* health = nullptr;
+  std::mutex health_mutex;  ///< orders the pool's saturation changes against drain()
+  bool draining = false;    ///< under health_mutex: health stays NOT_SERVING
   int port = 0;
   std::string address;
 
@@ -146,7 +154,14 @@ void Daemon::Impl::open_sessions() {
   session::SessionManager* s = sessions.get();
   metrics = std::make_unique<Metrics>(version(), options.replica_id, [s] { return static_cast<double>(s->size()); });
   service = std::make_unique<AerodynamicsService>(
-      *sessions, ServiceOptions{options.replica_id, metrics.get(), tokens.get(), options.step_hook});
+      *sessions,
+      ServiceOptions{options.replica_id,
+                     CallPool::Options{options.effective_threads(), options.effective_threads()},
+                     metrics.get(), tokens.get(), options.step_hook});
+  reflection = std::make_unique<ReflectionService>(
+      std::vector<std::string>{v1::Aerodynamics::service_full_name(), "grpc.health.v1.Health",
+                               grpc::reflection::v1alpha::ServerReflection::service_full_name()},
+      tokens.get());
 }
 
 void Daemon::Impl::start_metrics() {
@@ -165,7 +180,6 @@ void Daemon::Impl::start_metrics() {
 
 void Daemon::Impl::start_server() {
   grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 
   grpc::ServerBuilder builder;
   grpc::ResourceQuota quota("vortexd");
@@ -187,7 +201,9 @@ void Daemon::Impl::start_server() {
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, kMaxStreamsPerConnection);
   builder.RegisterService(service.get());
+  builder.RegisterService(reflection.get());
 
   server = builder.BuildAndStart();
   if (!server || port == 0) {
@@ -200,6 +216,17 @@ void Daemon::Impl::start_server() {
   if (health) {
     health->SetServingStatus("", true);
     health->SetServingStatus("vortexd.v1.Aerodynamics", true);
+    // NOT_SERVING while the call threads are all busy and calls pile up for them (call_pool.h),
+    // so that a balancer sends new sessions elsewhere; SERVING again once the queue has drained.
+    service->calls().on_saturation([this](bool saturated) {
+      const std::lock_guard lock(health_mutex);
+      if (draining) return;
+      health->SetServingStatus("", !saturated);
+      health->SetServingStatus("vortexd.v1.Aerodynamics", !saturated);
+      spdlog::warn("event={} detail=\"{}\"", saturated ? "saturated" : "unsaturated",
+                   saturated ? "every call thread is busy and calls wait: health NOT_SERVING"
+                             : "the calls waiting for a thread have drained: health SERVING");
+    });
   }
   address = bound_address(options.listen, port);
   if (!options.port_file.empty()) write_port_file_or_throw(options.port_file, port, "gRPC");
@@ -265,7 +292,11 @@ void Daemon::drain() {
   if (!impl_->server) return;
   std::call_once(impl_->drained, [this] {
     impl_->systemd.notify("STOPPING=1\nSTATUS=draining");
-    if (impl_->health) impl_->health->SetServingStatus(false);
+    if (impl_->health) {
+      const std::lock_guard lock(impl_->health_mutex);
+      impl_->draining = true;
+      impl_->health->SetServingStatus(false);
+    }
     impl_->server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(impl_->options.drain_timeout));
   });
 }

@@ -6,6 +6,8 @@
 #include <mutex>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
@@ -41,7 +43,7 @@ constexpr std::chrono::microseconds kCancelPollInterval{5000};
 class CancelPoll {
  public:
   explicit CancelPoll(std::chrono::steady_clock::time_point entered) : last_(entered) {}
-  bool cancelled(const grpc::ServerContext& context) {
+  bool cancelled(const grpc::ServerContextBase& context) {
     if (context.deadline() <= std::chrono::system_clock::now()) return true;
     const auto now = std::chrono::steady_clock::now();
     if (now - last_ < kCancelPollInterval) return false;
@@ -98,7 +100,7 @@ grpc::Status handle(const char* method, const Caller& caller, std::string sessio
                     const google::protobuf::Message& response, const session::Limits& limits,
                     Metrics* metrics, Body&& body) noexcept {
   const auto start = std::chrono::steady_clock::now();
-  const grpc::ServerContext* context = caller.context;
+  const grpc::ServerContextBase* context = caller.context;
   grpc::Status status;
   std::size_t bytes = 0;
   try {
@@ -168,6 +170,8 @@ AerodynamicsService::AerodynamicsService(session::SessionManager& sessions, Serv
                                   "' is not 1..63 characters of [a-z0-9-] starting and ending with [a-z0-9]");
     prefix_ = options_.replica_id + ".";
   }
+  options_.calls.max_per_key = kMaxCallsPerSession;
+  calls_ = std::make_unique<CallPool>(options_.calls);
 }
 
 std::string AerodynamicsService::external_id(const std::string& id) const { return prefix_ + id; }
@@ -207,22 +211,17 @@ session::SessionManager::Lease AerodynamicsService::find(const Caller& caller, c
   }
 }
 
-Caller AerodynamicsService::caller_of(const grpc::ServerContext* context) const {
+Caller AerodynamicsService::caller_of(const grpc::ServerContextBase* context) const {
   Caller c;
   c.context = context;
   if (!options_.tokens) return c;
-  const auto& metadata = context->client_metadata();
-  const auto range = metadata.equal_range("authorization");
-  std::optional<std::string> owner;
-  int headers = 0;
-  for (auto it = range.first; it != range.second; ++it, ++headers)
-    owner = options_.tokens->owner_of(std::string_view(it->second.data(), it->second.size()));
-  if (headers == 0)
-    c.auth_error = "missing credentials: send the metadata \"authorization: Bearer <token>\"";
-  else if (headers > 1 || !owner)
-    c.auth_error = "invalid credentials: unknown bearer token";
-  else
-    c.owner = *owner;
+  const auto range = context->client_metadata().equal_range("authorization");
+  std::vector<std::string_view> values;
+  for (auto it = range.first; it != range.second; ++it)
+    values.emplace_back(it->second.data(), it->second.size());
+  std::string error;
+  if (const auto owner = owner_of_call(*options_.tokens, values, &error)) c.owner = *owner;
+  else c.auth_error = error;
   return c;
 }
 
@@ -237,7 +236,7 @@ session::Rebuild rebuild_from_request(const session::Limits& limits) {
 
 const char* version() { return VORTEXD_VERSION; }
 
-grpc::StatusCode status_code(Code code, const grpc::ServerContext* context) {
+grpc::StatusCode status_code(Code code, const grpc::ServerContextBase* context) {
   switch (code) {
     case Code::kInvalidArgument: return grpc::StatusCode::INVALID_ARGUMENT;
     case Code::kNotFound: return grpc::StatusCode::NOT_FOUND;
@@ -258,41 +257,91 @@ grpc::StatusCode status_code(Code code, const grpc::ServerContext* context) {
 
 // ---- RPC entry points: the caller, then the in-process implementation ----------------------
 
-grpc::Status AerodynamicsService::CreateSession(grpc::ServerContext* context, const v1::CreateSessionRequest* request,
-                                                v1::CreateSessionResponse* response) {
-  return invoke(caller_of(context), *request, response);
+template <class Request, class Response>
+grpc::ServerUnaryReactor* AerodynamicsService::start(const char* method,
+                                                     grpc::CallbackServerContext* context,
+                                                     const Request* request, Response* response,
+                                                     const std::string& session_id) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  Caller caller = caller_of(context);
+  if (caller.auth_error) {  // answered here: a caller without credentials gets no queue place
+    reactor->Finish(invoke(caller, *request, response));
+    return reactor;
+  }
+  // One queue per session and owner (a call naming another owner's session cannot delay the
+  // owner's calls). An over-long id gets no queue: invoke() refuses it.
+  const std::string key = session_id.empty() || session_id.size() > kMaxTextLength
+                              ? std::string()
+                              : caller.owner + '\n' + session_id;
+  auto refused = calls_->submit(
+      key, "session '" + session_id + "'", [this, caller, request, response, reactor] {
+        grpc::Status status;
+        if (caller.context->IsCancelled()) {
+          status = grpc::Status(grpc::StatusCode::CANCELLED,
+                                "the call was given up while it waited for its turn");
+        } else {
+          status = invoke(caller, *request, response);
+        }
+        reactor->Finish(status);
+      });
+  if (refused) {
+    try {
+      if (options_.metrics) options_.metrics->record_call(method, "RESOURCE_EXHAUSTED");
+      spdlog::warn("method={} session={} code=RESOURCE_EXHAUSTED peer={} error={}", method,
+                   session_id.empty() ? std::string("-") : token(session_id),
+                   token(context->peer()), quoted(refused->message));
+    } catch (...) {
+      // Neither counting nor logging may turn an answer into a crash.
+    }
+    reactor->Finish(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, cut(refused->message)));
+  }
+  return reactor;
 }
-grpc::Status AerodynamicsService::SetState(grpc::ServerContext* context, const v1::SetStateRequest* request,
-                                           v1::SetStateResponse* response) {
-  return invoke(caller_of(context), *request, response);
+
+grpc::ServerUnaryReactor* AerodynamicsService::CreateSession(
+    grpc::CallbackServerContext* context, const v1::CreateSessionRequest* request,
+    v1::CreateSessionResponse* response) {
+  return start("CreateSession", context, request, response, {});
 }
-grpc::Status AerodynamicsService::Step(grpc::ServerContext* context, const v1::StepRequest* request,
-                                       v1::StepResponse* response) {
-  return invoke(caller_of(context), *request, response);
+grpc::ServerUnaryReactor* AerodynamicsService::SetState(grpc::CallbackServerContext* context,
+                                                        const v1::SetStateRequest* request,
+                                                        v1::SetStateResponse* response) {
+  return start("SetState", context, request, response, request->session_id());
 }
-grpc::Status AerodynamicsService::GetLoads(grpc::ServerContext* context, const v1::GetLoadsRequest* request,
-                                           v1::GetLoadsResponse* response) {
-  return invoke(caller_of(context), *request, response);
+grpc::ServerUnaryReactor* AerodynamicsService::Step(grpc::CallbackServerContext* context,
+                                                    const v1::StepRequest* request,
+                                                    v1::StepResponse* response) {
+  return start("Step", context, request, response, request->session_id());
 }
-grpc::Status AerodynamicsService::SaveState(grpc::ServerContext* context, const v1::SaveStateRequest* request,
-                                            v1::SaveStateResponse* response) {
-  return invoke(caller_of(context), *request, response);
+grpc::ServerUnaryReactor* AerodynamicsService::GetLoads(grpc::CallbackServerContext* context,
+                                                        const v1::GetLoadsRequest* request,
+                                                        v1::GetLoadsResponse* response) {
+  return start("GetLoads", context, request, response, request->session_id());
 }
-grpc::Status AerodynamicsService::RestoreState(grpc::ServerContext* context, const v1::RestoreStateRequest* request,
-                                               v1::RestoreStateResponse* response) {
-  return invoke(caller_of(context), *request, response);
+grpc::ServerUnaryReactor* AerodynamicsService::SaveState(grpc::CallbackServerContext* context,
+                                                         const v1::SaveStateRequest* request,
+                                                         v1::SaveStateResponse* response) {
+  return start("SaveState", context, request, response, request->session_id());
 }
-grpc::Status AerodynamicsService::CloseSession(grpc::ServerContext* context, const v1::CloseSessionRequest* request,
-                                               v1::CloseSessionResponse* response) {
-  return invoke(caller_of(context), *request, response);
+grpc::ServerUnaryReactor* AerodynamicsService::RestoreState(grpc::CallbackServerContext* context,
+                                                            const v1::RestoreStateRequest* request,
+                                                            v1::RestoreStateResponse* response) {
+  return start("RestoreState", context, request, response, request->session_id());
 }
-grpc::Status AerodynamicsService::ListSessions(grpc::ServerContext* context, const v1::ListSessionsRequest* request,
-                                               v1::ListSessionsResponse* response) {
-  return invoke(caller_of(context), *request, response);
+grpc::ServerUnaryReactor* AerodynamicsService::CloseSession(grpc::CallbackServerContext* context,
+                                                            const v1::CloseSessionRequest* request,
+                                                            v1::CloseSessionResponse* response) {
+  return start("CloseSession", context, request, response, request->session_id());
 }
-grpc::Status AerodynamicsService::ServerInfo(grpc::ServerContext* context, const v1::ServerInfoRequest* request,
-                                             v1::ServerInfoResponse* response) {
-  return invoke(caller_of(context), *request, response);
+grpc::ServerUnaryReactor* AerodynamicsService::ListSessions(grpc::CallbackServerContext* context,
+                                                            const v1::ListSessionsRequest* request,
+                                                            v1::ListSessionsResponse* response) {
+  return start("ListSessions", context, request, response, {});
+}
+grpc::ServerUnaryReactor* AerodynamicsService::ServerInfo(grpc::CallbackServerContext* context,
+                                                          const v1::ServerInfoRequest* request,
+                                                          v1::ServerInfoResponse* response) {
+  return start("ServerInfo", context, request, response, {});
 }
 
 grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::CreateSessionRequest& request,
@@ -349,7 +398,7 @@ grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::StepRequest&
     const auto s = find(c, request.session_id());
     const auto points = to_moment_points(request.moment_points(), "moment_points");
     const session::StateUpdate update = to_update(request);
-    const grpc::ServerContext* context = c.context;
+    const grpc::ServerContextBase* context = c.context;
     const StepHook& hook = options_.step_hook;
     if (hook) hook(StepPoint::kStarted, context);
     const auto start = std::chrono::steady_clock::now();

@@ -1,13 +1,20 @@
 // The vortexd.v1.Aerodynamics service: a thin gRPC layer over session::SessionManager.
 //
 // Contract
-// - Every handler: convert the request (convert.h), get the session, lock session->mutex() for
-//   the call, call the session, convert the answer back. Calls on one session are serialised,
-//   calls on different sessions run in parallel (one gRPC thread each).
+// - gRPC's callback API: a handler only hands its call to the service's CallPool (call_pool.h)
+//   and returns; a pool thread runs it and finishes the call. No thread waits for a session, for
+//   a slow client or for an unread answer, so no client can take the threads of the others.
+//   Calls on one session (one owner's calls naming one session id) run one at a time, in order,
+//   and hold no thread while they wait; calls on different sessions run in parallel. Over the
+//   pool's limits (ServiceOptions::calls: --threads call threads, as many calls waiting for
+//   them, kMaxCallsPerSession per session) a call is RESOURCE_EXHAUSTED at once, saying which
+//   limit. A call whose client gave up while it waited is CANCELLED without being run.
+// - Every call that runs: convert the request (convert.h), get the session, lock
+//   session->mutex() for the call, call the session, convert the answer back.
 // - Errors: session::SessionError codes map to gRPC codes in one place (status_code()); any
 //   other exception is INTERNAL with its message. No exception ever leaves a handler.
 // - Step checks between solver phases whether its call was given up: the deadline at every
-//   check, ServerContext::IsCancelled() (costly in the sync server) at most every 5 ms.
+//   check, ServerContextBase::IsCancelled() at most every 5 ms.
 //   A cancelled step leaves the session unchanged and answers CANCELLED, or DEADLINE_EXCEEDED
 //   when the deadline has passed.
 // - A response larger than Limits::max_message_bytes (GetLoads with fields and wakes) is
@@ -40,11 +47,13 @@
 //   before it waits for the session: a process test can see that a call has reached the handler.
 #pragma once
 
+#include <memory>
 #include <optional>
 #include <string>
 
 #include <grpcpp/grpcpp.h>
 
+#include "call_pool.h"
 #include "vortexd/daemon/step_hook.h"
 #include "vortexd/session/session.h"
 #include "vortexd/v1/vortexd.grpc.pb.h"
@@ -56,7 +65,7 @@ const char* version();
 
 /// The gRPC code of a session error. kCancelled is DEADLINE_EXCEEDED when `context` (may be
 /// null) has a deadline that has passed, CANCELLED otherwise.
-grpc::StatusCode status_code(session::Code code, const grpc::ServerContext* context);
+grpc::StatusCode status_code(session::Code code, const grpc::ServerContextBase* context);
 
 class Metrics;
 
@@ -65,8 +74,13 @@ bool valid_replica_id(const std::string& id);
 
 class TokenTable;
 
+/// The most calls one session may have in flight (running or waiting for it).
+constexpr int kMaxCallsPerSession = 16;
+
 struct ServiceOptions {
   std::string replica_id;     ///< "" = no session id prefix; else valid_replica_id()
+  /// The call pool's limits (max_per_key is kMaxCallsPerSession, whatever is set here).
+  CallPool::Options calls{};
   Metrics* metrics = nullptr;  ///< not owned; outlives the service
   const TokenTable* tokens = nullptr;  ///< not owned; null = no authentication
   StepHook step_hook;                  ///< tests only (step_hook.h); empty = none
@@ -74,7 +88,7 @@ struct ServiceOptions {
 
 /// Who is calling, as the service sees it.
 struct Caller {
-  const grpc::ServerContext* context = nullptr;  ///< null for in-process calls
+  const grpc::ServerContextBase* context = nullptr;  ///< null for in-process calls
   std::string owner;                             ///< "" without authentication
   std::optional<std::string> auth_error;         ///< set: the call is refused UNAUTHENTICATED
 };
@@ -83,32 +97,44 @@ struct Caller {
 /// to_setup() under `limits` (unparsable bytes are kDataLoss).
 session::Rebuild rebuild_from_request(const session::Limits& limits);
 
-class AerodynamicsService final : public vortexd::v1::Aerodynamics::Service {
+class AerodynamicsService final : public vortexd::v1::Aerodynamics::CallbackService {
  public:
   /// Throws std::invalid_argument for an invalid options.replica_id.
   explicit AerodynamicsService(session::SessionManager& sessions, ServiceOptions options = {});
 
-  grpc::Status CreateSession(grpc::ServerContext* context, const v1::CreateSessionRequest* request,
-                             v1::CreateSessionResponse* response) override;
-  grpc::Status SetState(grpc::ServerContext* context, const v1::SetStateRequest* request,
-                        v1::SetStateResponse* response) override;
-  grpc::Status Step(grpc::ServerContext* context, const v1::StepRequest* request,
-                    v1::StepResponse* response) override;
-  grpc::Status GetLoads(grpc::ServerContext* context, const v1::GetLoadsRequest* request,
-                        v1::GetLoadsResponse* response) override;
-  grpc::Status SaveState(grpc::ServerContext* context, const v1::SaveStateRequest* request,
-                         v1::SaveStateResponse* response) override;
-  grpc::Status RestoreState(grpc::ServerContext* context, const v1::RestoreStateRequest* request,
-                            v1::RestoreStateResponse* response) override;
-  grpc::Status CloseSession(grpc::ServerContext* context, const v1::CloseSessionRequest* request,
-                            v1::CloseSessionResponse* response) override;
-  grpc::Status ListSessions(grpc::ServerContext* context, const v1::ListSessionsRequest* request,
-                            v1::ListSessionsResponse* response) override;
-  grpc::Status ServerInfo(grpc::ServerContext* context, const v1::ServerInfoRequest* request,
-                          v1::ServerInfoResponse* response) override;
+  grpc::ServerUnaryReactor* CreateSession(grpc::CallbackServerContext* context,
+                                          const v1::CreateSessionRequest* request,
+                                          v1::CreateSessionResponse* response) override;
+  grpc::ServerUnaryReactor* SetState(grpc::CallbackServerContext* context,
+                                     const v1::SetStateRequest* request,
+                                     v1::SetStateResponse* response) override;
+  grpc::ServerUnaryReactor* Step(grpc::CallbackServerContext* context,
+                                 const v1::StepRequest* request,
+                                 v1::StepResponse* response) override;
+  grpc::ServerUnaryReactor* GetLoads(grpc::CallbackServerContext* context,
+                                     const v1::GetLoadsRequest* request,
+                                     v1::GetLoadsResponse* response) override;
+  grpc::ServerUnaryReactor* SaveState(grpc::CallbackServerContext* context,
+                                      const v1::SaveStateRequest* request,
+                                      v1::SaveStateResponse* response) override;
+  grpc::ServerUnaryReactor* RestoreState(grpc::CallbackServerContext* context,
+                                         const v1::RestoreStateRequest* request,
+                                         v1::RestoreStateResponse* response) override;
+  grpc::ServerUnaryReactor* CloseSession(grpc::CallbackServerContext* context,
+                                         const v1::CloseSessionRequest* request,
+                                         v1::CloseSessionResponse* response) override;
+  grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* context,
+                                         const v1::ListSessionsRequest* request,
+                                         v1::ListSessionsResponse* response) override;
+  grpc::ServerUnaryReactor* ServerInfo(grpc::CallbackServerContext* context,
+                                       const v1::ServerInfoRequest* request,
+                                       v1::ServerInfoResponse* response) override;
 
   /// The caller of a gRPC call: its context and, with tokens, its owner or auth error.
-  Caller caller_of(const grpc::ServerContext* context) const;
+  Caller caller_of(const grpc::ServerContextBase* context) const;
+
+  /// The pool that runs the calls (the daemon watches its saturation for health).
+  CallPool& calls() { return *calls_; }
 
   grpc::Status invoke(const Caller& c, const v1::CreateSessionRequest& q, v1::CreateSessionResponse* r);
   grpc::Status invoke(const Caller& c, const v1::SetStateRequest& q, v1::SetStateResponse* r);
@@ -130,8 +156,15 @@ class AerodynamicsService final : public vortexd::v1::Aerodynamics::Service {
   /// Turns the manager's kNotFound / kPermissionDenied into the answer the header describes.
   [[noreturn]] void refuse(const session::SessionError& e, const std::string& id) const;
 
+  /// Hands a gRPC call to the pool (key: the session it names, "" for none); see the header.
+  template <class Request, class Response>
+  grpc::ServerUnaryReactor* start(const char* method, grpc::CallbackServerContext* context,
+                                  const Request* request, Response* response,
+                                  const std::string& session_id);
+
   session::SessionManager& sessions_;
   ServiceOptions options_;
+  std::unique_ptr<CallPool> calls_;
   std::string prefix_;  ///< replica_id + "." or ""
 };
 

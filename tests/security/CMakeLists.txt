@@ -17,3 +17,14 @@ if(TARGET vortexd AND TARGET vortexd_client)
   add_dependencies(test_hostile_client vortexd)
   gtest_discover_tests(test_hostile_client DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endif()
+
+# Starvation (issue 12): idle reflection streams, unread answers and rapid reset from a raw
+# HTTP/2 client (python3-h2) beside a well-behaved one, the call pool's limits and health, and
+# reflection behind tokens. About 25 s.
+if(TARGET vortexd)
+  find_program(VORTEXD_NGINX_FOR_SECURITY nginx PATHS /usr/sbin /usr/local/sbin REQUIRED)
+  add_test(NAME Security.Starvation
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_starvation.py --vortexd $<TARGET_FILE:vortexd>
+                   --nginx ${VORTEXD_NGINX_FOR_SECURITY})
+  set_tests_properties(Security.Starvation PROPERTIES TIMEOUT 180)
+endif()

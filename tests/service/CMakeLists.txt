@@ -3,7 +3,8 @@
 # (in_process_daemon.h); test_daemon.cpp tests that library itself (options, start, drain).
 if(TARGET vortexd AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_service.cpp)
   find_package(spdlog REQUIRED)
-  add_executable(test_service test_service.cpp test_daemon.cpp daemon_fixture.cpp in_process_daemon.cpp)
+  add_executable(test_service test_service.cpp test_daemon.cpp test_call_pool.cpp daemon_fixture.cpp
+                 in_process_daemon.cpp)
   target_link_libraries(test_service PRIVATE vortexd_daemon vortexd::client vortexd::session spdlog::spdlog
                         GTest::gtest_main)
   target_include_directories(test_service PRIVATE ${PROJECT_SOURCE_DIR}/tests/panel ${CMAKE_CURRENT_SOURCE_DIR})

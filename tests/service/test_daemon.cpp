@@ -414,7 +414,7 @@ grpc::Status step(v1::Aerodynamics::Stub& stub, const std::string& id, v1::StepR
 /// Step is there.
 class Gate {
  public:
-  void operator()(StepPoint at, const grpc::ServerContext* context) {
+  void operator()(StepPoint at, const grpc::ServerContextBase* context) {
     if (at != StepPoint::kStarted) return;
     std::unique_lock lock(mutex_);
     if (used_) return;
@@ -447,7 +447,7 @@ class Gate {
   std::condition_variable wake_;
   bool used_ = false, open_ = false, saw_cancel_ = false;
   std::atomic<bool> until_cancelled_{false};
-  const grpc::ServerContext* context_ = nullptr;
+  const grpc::ServerContextBase* context_ = nullptr;
 };
 
 /// Waits until a fresh call on `channel` is refused (the daemon stopped accepting); its status.
@@ -579,7 +579,7 @@ TEST(DaemonLibrary, StartErrorsNameTheirCause) {
 TEST(DaemonLibrary, DrainFinishesTheCallInFlightAndRefusesNewOnes) {
   Gate gate;
   DaemonOptions o = InProcessDaemon::options();
-  o.step_hook = [&gate](StepPoint at, const grpc::ServerContext* c) { gate(at, c); };
+  o.step_hook = [&gate](StepPoint at, const grpc::ServerContextBase* c) { gate(at, c); };
   InProcessDaemon daemon(o);
   auto stub = daemon.stub();
   const std::string id = create_session(*stub);
@@ -606,7 +606,7 @@ TEST(DaemonLibrary, DrainCancelsTheCallsPastTheGrace) {
   gate.hold_until_cancelled();
   DaemonOptions o = InProcessDaemon::options();
   o.drain_timeout = 0;
-  o.step_hook = [&gate](StepPoint at, const grpc::ServerContext* c) { gate(at, c); };
+  o.step_hook = [&gate](StepPoint at, const grpc::ServerContextBase* c) { gate(at, c); };
   InProcessDaemon daemon(o);
   auto stub = daemon.stub();
   const std::string id = create_session(*stub);

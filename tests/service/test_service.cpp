@@ -895,7 +895,7 @@ struct DeadlineProbe {
     held = committed = false;
     armed = true;
   }
-  void operator()(StepPoint at, const grpc::ServerContext* context) {
+  void operator()(StepPoint at, const grpc::ServerContextBase* context) {
     if (!armed || !context) return;
     if (at == StepPoint::kCommitted) committed = true;
     if (at == StepPoint::kCancelCheck && ++polls != poll) return;
@@ -941,7 +941,9 @@ bool run_probed_step(Api& api, const std::string& id, DeadlineProbe& probe, cons
 /// (index 1), then the index-1 retry and one more step, compared with the engine bitwise.
 void deadline_scenario(DeadlineProbe& probe, bool expect_commit) {
   DaemonOptions options = InProcessDaemon::options();
-  options.step_hook = [&probe](StepPoint at, const grpc::ServerContext* context) { probe(at, context); };
+  options.step_hook = [&probe](StepPoint at, const grpc::ServerContextBase* context) {
+    probe(at, context);
+  };
   InProcessDaemon daemon(options);
   Api api(daemon);
   const Vector3 wind = wind_at(30.0, 10.0);
