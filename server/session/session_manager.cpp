@@ -261,19 +261,26 @@ std::shared_ptr<Session> SessionManager::get(const std::string& id) {
 }
 
 void SessionManager::close(const std::string& id, const std::string& owner) {
-  std::shared_ptr<Entry> closed;  // released after the lock, outside the table's critical section
   {
     const std::lock_guard<std::mutex> lock(mutex_);
     const auto it = sessions_.find(id);
     if (it == sessions_.end()) unknown(id);
     if (it->second->owner != owner)
       throw SessionError(Code::kPermissionDenied, "session '" + id + "' belongs to another owner");
+  }
+  // The store first: when its write fails (a full disk: kResourceExhausted), the session stays
+  // in memory and on disk, and the failed call has changed nothing. A call in flight that
+  // commits after the removal finds no row and writes nothing.
+  if (options_.store) options_.store->remove(id);
+  std::shared_ptr<Entry> closed;  // released after the lock, outside the table's critical section
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = sessions_.find(id);
+    if (it == sessions_.end()) unknown(id);  // a concurrent CloseSession was first
     closed = std::move(it->second);
     closed->closed = true;
     sessions_.erase(it);
   }
-  // A call in flight then finds no row to update: it writes nothing.
-  if (options_.store) options_.store->remove(id);
 }
 
 std::vector<std::shared_ptr<Session>> SessionManager::list() const {

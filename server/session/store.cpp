@@ -237,8 +237,9 @@ class Transaction {
   }
   /// A failed ROLLBACK is reported, not thrown (this runs while an exception may be in flight):
   /// SQLite then rolls the transaction back itself when the connection next writes or closes.
+  /// SQLite may have rolled back already (after SQLITE_FULL, for one): then there is nothing to do.
   ~Transaction() {
-    if (done_) return;
+    if (done_ || sqlite3_get_autocommit(db_) != 0) return;
     if (const int rc = sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr); rc != SQLITE_OK)
       spdlog::warn("event=store_rollback_failed what=\"{}\" error=\"sqlite3_exec(ROLLBACK): {}\"", what_,
                    sqlite3_errstr(rc));

@@ -13,9 +13,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <thread>
+#include <vector>
 
 #include "convert.h"
 #include "service.h"
@@ -396,6 +398,88 @@ TEST(Durability, StoreErrorsNameTheSqliteCall) {
   sqlite3_close(other);
   advance(m, s->id(), 1);  // and the store works again
   EXPECT_EQ(m.acquire(s->id())->info().step_index, 1u);
+}
+
+TEST(Durability, AFailedCloseLeavesTheSessionOpen) {
+  TempDir dir;
+  Store store(dir.path);
+  SessionManager m(limits(), with_store(store));
+  const auto s = create(m, wing_request("kept"));
+  advance(m, s->id(), 2);
+  const std::string before = bits(m, s->id());
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open((dir.path + "/sessions.db").c_str(), &other), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN EXCLUSIVE", nullptr, nullptr, nullptr), SQLITE_OK);
+  EXPECT_EQ(code_of([&] { m.close(s->id()); }), Code::kInternal);
+  ASSERT_EQ(sqlite3_exec(other, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(other);
+  // Still open: listed, the same bits, and it steps; the retry closes it.
+  EXPECT_EQ(m.size(), 1);
+  EXPECT_EQ(bits(m, s->id()), before);
+  advance(m, s->id(), 1);
+  m.close(s->id());
+  EXPECT_EQ(m.size(), 0);
+  EXPECT_EQ(code_of([&] { m.close(s->id()); }), Code::kNotFound);
+  EXPECT_TRUE(store.index().empty());
+}
+
+/// A 4 MiB tmpfs mounted on a fresh directory (needs root); empty path when it cannot be.
+struct SmallDisk {
+  TempDir dir;
+  bool mounted = false;
+  SmallDisk() {
+    const std::string cmd = "mount -t tmpfs -o size=4m vortexd-test " + dir.path + " 2>/dev/null";
+    mounted = std::system(cmd.c_str()) == 0;  // NOLINT(cert-env33-c): a test's own mount
+  }
+  ~SmallDisk() {
+    if (mounted) std::system(("umount " + dir.path).c_str());  // NOLINT(cert-env33-c)
+  }
+  /// Writes a file until the disk is full.
+  void fill() const {
+    std::FILE* f = std::fopen((dir.path + "/filler").c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    std::vector<char> block(4096, 'x');
+    while (std::fwrite(block.data(), 1, block.size(), f) == block.size() && std::fflush(f) == 0) {
+    }
+    std::fclose(f);
+  }
+  void free() const { std::filesystem::remove(dir.path + "/filler"); }
+};
+
+TEST(Durability, CloseOnAFullDiskIsResourceExhaustedAndChangesNothing) {
+  SmallDisk disk;
+  if (!disk.mounted) GTEST_SKIP() << "cannot mount a tmpfs here (needs root)";
+  const std::string data = disk.dir.path + "/data";
+  std::string id;
+  {
+    Store store(data);
+    SessionManager m(limits(), with_store(store));
+    const auto s = create(m, wing_request("full"));
+    id = s->id();
+    advance(m, id, 2);
+    const std::string before = bits(m, id);
+    sql(data + "/sessions.db", "PRAGMA wal_checkpoint(TRUNCATE)");  // the next write must grow the WAL
+    disk.fill();
+    try {
+      m.close(id);
+      ADD_FAILURE() << "CloseSession succeeded on a full disk";
+    } catch (const SessionError& e) {
+      EXPECT_EQ(e.code(), Code::kResourceExhausted) << e.what();
+      EXPECT_NE(std::string(e.what()).find("full"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(m.size(), 1) << "the failed close dropped the session";
+    EXPECT_EQ(bits(m, id), before);
+    disk.free();
+    advance(m, id, 1);  // it steps again once there is room
+  }
+  {
+    Store store(data);  // a restart: the session is still stored, and now closes for good
+    SessionManager m(limits(), with_store(store));
+    ASSERT_EQ(m.size(), 1);
+    m.close(id);
+  }
+  Store store(data);
+  EXPECT_TRUE(store.index().empty());
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -337,7 +337,9 @@ class SessionManager {
   /// acquire() without the owner check and the lock (the caller locks session->mutex()).
   std::shared_ptr<Session> get(const std::string& id);
   /// Owner check as acquire(); also closes a session that answers kDataLoss. A call in flight
-  /// on the session finishes (and then writes nothing to the store).
+  /// on the session finishes (and then writes nothing to the store). The store's row goes
+  /// first: when that fails (kResourceExhausted on a full disk, kInternal for a locked
+  /// database) the session is still open, in memory and in the store, and a retry can succeed.
   void close(const std::string& id, const std::string& owner = "");
   /// Sessions in memory (for tests).
   std::vector<std::shared_ptr<Session>> list() const;
