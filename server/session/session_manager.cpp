@@ -85,6 +85,22 @@ SessionManager::SessionManager(Limits limits, ManagerOptions options)
     counter_ = std::max(counter_, counter_of(row.id));
     sessions_.emplace(row.id, std::move(e));
   }
+  if (const auto& damage = options_.store->wal_damage()) {
+    // The lost transactions' pages name the sessions they changed (a page may also hold a
+    // neighbouring session's row: that one is refused too, which is the safe side). When they
+    // name none (the damage hit the names themselves), every session is suspect.
+    bool named = false;
+    for (const auto& [id, e] : sessions_)
+      named = named || damage->damaged_pages.find(id) != std::string::npos;
+    for (auto& [id, e] : sessions_) {
+      if (!e->lost.empty() || (named && damage->damaged_pages.find(id) == std::string::npos))
+        continue;
+      e->lost = "session '" + id +
+                "': the store's write-ahead log was damaged while the daemon was down, and "
+                "changes to this session that had been acknowledged are lost (" +
+                damage->detail + "); close it and create it again";
+    }
+  }
   int recovered = 0, lost = 0;
   for (auto& [id, e] : sessions_) {
     const std::lock_guard call(e->call);

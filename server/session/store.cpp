@@ -8,6 +8,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <functional>
 #include <stdexcept>
@@ -144,6 +145,7 @@ void Store::open_database(Sync sync) {
   if (const int e = sqlite3_extended_result_codes(db_, 1); e != SQLITE_OK)
     throw std::runtime_error("store " + path_ + ": sqlite3_extended_result_codes: " + sqlite3_errstr(e));
   exec("PRAGMA journal_mode = WAL");
+  exec("PRAGMA journal_size_limit = 0");  // the WAL shrinks after each restart (wal_check.h)
   exec(sync == Sync::kFull ? "PRAGMA synchronous = FULL" : "PRAGMA synchronous = NORMAL");
   exec("PRAGMA foreign_keys = OFF");
   exec(kSchema);
@@ -157,6 +159,22 @@ void Store::open_database(Sync sync) {
                              std::to_string(kSchemaVersion));
 }
 
+void Store::check_wal_before_open() {
+  const std::string wal = path_ + "-wal";
+  WalCheck found = check_wal(wal);
+  if (found.detail.empty()) return;
+  if (!found.lost_acknowledged) {
+    spdlog::warn("event=store_wal_damaged lost_acknowledged=false detail=\"{}\"", found.detail);
+    return;
+  }
+  const std::string copy = wal + ".damaged-" + std::to_string(std::time(nullptr));
+  std::error_code ec;
+  std::filesystem::copy_file(wal, copy, std::filesystem::copy_options::overwrite_existing, ec);
+  spdlog::error("event=store_wal_damaged lost_acknowledged=true copy={} detail=\"{}\"",
+                ec ? std::string("(failed: ") + ec.message() + ")" : copy, found.detail);
+  wal_damage_ = std::move(found);
+}
+
 Store::Store(const std::string& directory, Sync sync) {
   std::error_code ec;
   std::filesystem::create_directories(directory, ec);
@@ -164,6 +182,7 @@ Store::Store(const std::string& directory, Sync sync) {
   lock(directory);
   path_ = directory + "/sessions.db";
   try {
+    check_wal_before_open();
     open_database(sync);
     create_ = std::make_unique<Statement>(
         *this, "create session",

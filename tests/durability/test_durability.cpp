@@ -7,6 +7,7 @@
 #include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -16,6 +17,10 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <sstream>
 #include <thread>
 #include <vector>
 
@@ -24,6 +29,7 @@
 #include "vortexd/session/record.h"
 #include "vortexd/session/session.h"
 #include "vortexd/session/store.h"
+#include "vortexd/session/wal_check.h"
 
 namespace {
 
@@ -34,6 +40,7 @@ using session::Code;
 using session::SessionError;
 using session::SessionManager;
 using session::Store;
+using session::WalCheck;
 
 /// A fresh directory under the build's temp dir, removed at the end.
 struct TempDir {
@@ -458,7 +465,8 @@ TEST(Durability, CloseOnAFullDiskIsResourceExhaustedAndChangesNothing) {
     id = s->id();
     advance(m, id, 2);
     const std::string before = bits(m, id);
-    sql(data + "/sessions.db", "PRAGMA wal_checkpoint(TRUNCATE)");  // the next write must grow the WAL
+    sql(data + "/sessions.db",
+        "PRAGMA wal_checkpoint(TRUNCATE)");  // the next write must grow the WAL
     disk.fill();
     try {
       m.close(id);
@@ -480,6 +488,109 @@ TEST(Durability, CloseOnAFullDiskIsResourceExhaustedAndChangesNothing) {
   }
   Store store(data);
   EXPECT_TRUE(store.index().empty());
+}
+
+/// Runs `body` in a child process that then ends without closing anything, as a SIGKILL leaves
+/// a store: the WAL with its frames, not checkpointed. The body must not use gtest, and must
+/// leave what it opens alive (allocated, never destroyed) for the end to be a kill's.
+template <class F>
+void in_a_killed_process(F&& body) {
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    try {
+      body();
+    } catch (...) {
+      std::_Exit(1);
+    }
+    std::_Exit(0);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "the child failed";
+}
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << bytes;
+}
+
+TEST(Durability, ADamagedWalIsDataLossNotASilentStepBack) {
+  TempDir dir;
+  const std::string data = dir.path + "/data";
+  std::vector<std::string> ids;
+  in_a_killed_process([&] {
+    auto* store = new Store(data);  // never destroyed: the process ends as if killed
+    auto* m = new SessionManager(limits(), with_store(*store));
+    std::string list;
+    for (int i = 0; i < 3; ++i)
+      list += create(*m, wing_request("s" + std::to_string(i)))->id() + "\n";
+    std::istringstream in(list);
+    for (std::string id; std::getline(in, id);) advance(*m, id, 3);
+    write_bytes(dir.path + "/ids", list);
+  });
+  {
+    std::istringstream in(file_bytes(dir.path + "/ids"));
+    for (std::string id; std::getline(in, id);) ids.push_back(id);
+  }
+  ASSERT_EQ(ids.size(), 3U);
+  const std::string wal_path = data + "/sessions.db-wal";
+  const std::string wal = file_bytes(wal_path);
+  ASSERT_GT(wal.size(), 32U + 4096U) << "the killed process left no WAL";
+
+  // The WAL as the killed process left it: every frame valid, nothing lost.
+  const WalCheck clean = vortexd::session::check_wal(wal_path);
+  EXPECT_GT(clean.valid_commits, 3U);
+  EXPECT_EQ(clean.damaged_frames, 0U);
+  EXPECT_FALSE(clean.lost_acknowledged);
+  // A torn last write of a dying process (the file ends inside a frame): not damage.
+  write_bytes(dir.path + "/torn-wal", wal.substr(0, wal.size() - 1000));
+  const WalCheck torn = vortexd::session::check_wal(dir.path + "/torn-wal");
+  EXPECT_EQ(torn.damaged_frames, 0U);
+  EXPECT_FALSE(torn.lost_acknowledged);
+  // A byte flipped in the middle: everything from that frame's transaction on is lost.
+  std::string middle = wal;
+  middle[middle.size() / 2] = static_cast<char>(middle[middle.size() / 2] ^ 0x10);
+  write_bytes(dir.path + "/middle-wal", middle);
+  const WalCheck mid = vortexd::session::check_wal(dir.path + "/middle-wal");
+  EXPECT_TRUE(mid.lost_acknowledged) << mid.detail;
+  EXPECT_GT(mid.damaged_commits, 0U);
+
+  // The last byte flipped while the daemon is down: the last step of ids[2] would come back
+  // one acknowledged step earlier. Now it is DATA_LOSS; no session comes back older, silently.
+  std::string flipped = wal;
+  flipped.back() = static_cast<char>(flipped.back() ^ 0x01);
+  write_bytes(wal_path, flipped);
+  Store store(data);
+  ASSERT_TRUE(store.wal_damage().has_value());
+  EXPECT_TRUE(store.wal_damage()->lost_acknowledged);
+  SessionManager m(limits(), with_store(store));
+  ASSERT_EQ(m.size(), 3);
+  int lost = 0;
+  for (const auto& id : ids) {
+    try {
+      const auto lease = m.acquire(id);
+      EXPECT_EQ(lease->info().step_index, 3U) << id << " came back at an older step, silently";
+    } catch (const SessionError& e) {
+      EXPECT_EQ(e.code(), Code::kDataLoss);
+      EXPECT_NE(std::string(e.what()).find("write-ahead log was damaged"), std::string::npos)
+          << e.what();
+      ++lost;
+      if (id == ids[2]) std::cout << "  " << e.what() << "\n";
+    }
+  }
+  EXPECT_GE(lost, 1);
+  EXPECT_EQ(code_of([&] { m.acquire(ids[2]); }), Code::kDataLoss) << "the session of the lost step";
+  bool copied = false;
+  for (const auto& f : std::filesystem::directory_iterator(data))
+    copied = copied || f.path().filename().string().rfind("sessions.db-wal.damaged-", 0) == 0;
+  EXPECT_TRUE(copied) << "the damaged WAL was not kept";
+  std::cout << "  sessions refused: " << lost << " of 3\n";
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -301,7 +301,9 @@ struct ManagerOptions {
 /// - The constructor recovers every stored session: reads its records, rebuilds it (recipe ->
 ///   Rebuild -> Session) and puts its snapshot and checkpoints back; a session whose records are
 ///   corrupt, truncated or do not fit its model stays listed and answers kDataLoss on every
-///   call except close(); the others are served as usual.
+///   call except close(); the others are served as usual. So does a session that the store's
+///   damaged WAL had lost acknowledged changes of (Store::wal_damage(), wal_check.h): the
+///   sessions named in the lost pages, or every session when the pages name none.
 /// - Without a store, max_memory_bytes is an admission budget: create() refuses a session whose
 ///   a-priori peak (Session::reserved_bytes) does not fit beside the others' (kResourceExhausted,
 ///   naming both figures and the budget); close() gives its share back.

@@ -22,17 +22,28 @@
 //   close or rollback in a destructor is logged (spdlog warn), not thrown. load() of a session
 //   whose rows are missing or unreadable throws kDataLoss. Thread-safe (one connection behind a
 //   mutex).
+// - A damaged WAL (wal_check.h): before SQLite opens the database, the constructor checks
+//   sessions.db-wal. When committed transactions would be dropped (SQLite reads a WAL only up to
+//   its first bad checksum) it copies the WAL to sessions.db-wal.damaged-<unix time> (for
+//   forensics; SQLite rewrites the WAL at the next checkpoint), logs event=store_wal_damaged
+//   (error) and keeps the finding in wal_damage(): the SessionManager answers kDataLoss for the
+//   sessions that the lost transactions touched. Damage that may be a torn last write is logged
+//   (warn) only. The WAL is truncated after each restart of the log (journal_size_limit 0),
+//   which is what lets the check tell a torn write from lost acknowledged data.
 #pragma once
 
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 struct sqlite3;
 struct sqlite3_stmt;
+
+#include "vortexd/session/wal_check.h"
 
 namespace vortexd::session {
 
@@ -77,6 +88,9 @@ class Store {
   };
   Loaded load(const std::string& id);
 
+  /// Set when the WAL found at open had lost acknowledged transactions (see the header).
+  const std::optional<WalCheck>& wal_damage() const { return wal_damage_; }
+
  private:
   struct Statement;
   void lock(const std::string& directory);
@@ -86,7 +100,10 @@ class Store {
   void close_lock() noexcept;
   /// Throws the SessionError of SQLite code rc: "store: <function> (<what>): <sqlite message>".
   [[noreturn]] void fail(const char* function, const char* what, int rc);
+  /// The WAL check before SQLite opens the database (see the header).
+  void check_wal_before_open();
   std::string path_;
+  std::optional<WalCheck> wal_damage_;
   int lock_fd_ = -1;
   sqlite3* db_ = nullptr;
   std::mutex mutex_;
