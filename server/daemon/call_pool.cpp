@@ -7,8 +7,10 @@
 namespace vortexd::daemon {
 
 CallPool::CallPool(Options options) : options_(options) {
-  if (options_.max_workers < 1 || options_.max_waiting < 1 || options_.max_per_key < 1)
-    throw std::invalid_argument("CallPool: every limit must be >= 1");
+  if (options_.max_workers < 1 || options_.max_waiting < 1 || options_.max_per_key < 1 ||
+      options_.max_inline < 0)
+    throw std::invalid_argument(
+        "CallPool: max_workers, max_waiting and max_per_key must be >= 1, max_inline >= 0");
 }
 
 CallPool::~CallPool() {
@@ -27,15 +29,26 @@ std::optional<CallPool::Refusal> CallPool::submit(const std::string& key, const 
   {
     std::unique_lock lock(mutex_);
     if (stopping_) return Refusal{"the daemon is shutting down"};
-    const std::size_t free_workers =
-        static_cast<std::size_t>(idle_threads_) + static_cast<std::size_t>(options_.max_workers - threads_);
+    // Workers not running a job (idle, starting, or not yet started) will take the ready jobs.
+    const auto free_workers = static_cast<std::size_t>(options_.max_workers - busy_);
     const bool queue_full = ready_.size() >= static_cast<std::size_t>(options_.max_waiting) + free_workers;
     const auto full = [&] {
-      return Refusal{"the daemon is busy: " + std::to_string(ready_.size()) +
-                     " calls are waiting for one of its " + std::to_string(options_.max_workers) +
-                     " call threads (--threads); retry later"};
+      return Refusal{"the daemon is busy: its " + std::to_string(options_.max_workers) +
+                     " call threads (--threads) are all taken and " +
+                     std::to_string(options_.max_waiting) +
+                     " calls are waiting for them; retry later"};
     };
+    const bool here = inline_ < options_.max_inline;
     if (key.empty()) {
+      if (here) {
+        ++inline_;
+        lock.unlock();
+        job();
+        job = nullptr;
+        lock.lock();
+        --inline_;
+        return std::nullopt;
+      }
       if (queue_full) return full();
       dispatch(Ready{std::move(job), {}}, lock);
     } else {
@@ -48,9 +61,26 @@ std::optional<CallPool::Refusal> CallPool::submit(const std::string& key, const 
         found->second.jobs.push_back(std::move(job));  // runs after the ones before it
         return std::nullopt;
       }
-      if (queue_full) return full();
-      keys_[key].jobs.push_back(std::move(job));
-      dispatch(Ready{nullptr, key}, lock);
+      if (here) {
+        ++inline_;
+        keys_[key].jobs.emplace_back();  // the running job's place: later ones queue behind it
+        lock.unlock();
+        job();
+        job = nullptr;
+        lock.lock();
+        --inline_;
+        const auto it = keys_.find(key);
+        it->second.jobs.pop_front();
+        if (it->second.jobs.empty()) {
+          keys_.erase(it);
+          return std::nullopt;
+        }
+        dispatch(Ready{nullptr, key}, lock);  // what queued meanwhile goes to the workers
+      } else {
+        if (queue_full) return full();
+        keys_[key].jobs.push_back(std::move(job));
+        dispatch(Ready{nullptr, key}, lock);
+      }
     }
     notify = update_saturation();
   }

@@ -7,7 +7,12 @@
 // without a thread) and runs the work of each call here.
 //
 // Contract
-// - submit(key, name, job): runs job() on a worker thread. Jobs with the same non-empty key (a
+// - submit(key, name, job): runs job(), on the calling thread when fewer than max_inline jobs
+//   run that way and its key is free (it then returns after the job), else on a worker thread.
+//   Running on the caller saves a cross-thread wake-up per call (measured: 15-19% of a kite
+//   flight's wall time through a daemon); the daemon allows one, so that gRPC's few callback
+//   threads always have others free for health and short calls while a long Step runs. Jobs
+//   queued behind an inline job of their key go to the workers. Jobs with the same non-empty key (a
 //   session id) run one at a time, in arrival order: a call waiting for its session holds no
 //   thread, so the calls piling up on one session cannot take the threads of the others. Jobs
 //   with an empty key (CreateSession, ListSessions, ServerInfo) run as soon as a worker is free.
@@ -46,6 +51,7 @@ class CallPool {
     int max_workers = 16;    ///< >= 1
     int max_waiting = 1024;  ///< >= 1: jobs waiting for a worker, all keys together
     int max_per_key = 64;    ///< >= 1: jobs of one key, running or waiting
+    int max_inline = 1;      ///< >= 0: jobs that may run on the submitting thread at once
   };
   /// Why submit() refused a job: the limit and its value, for the client's message.
   struct Refusal {
@@ -93,6 +99,7 @@ class CallPool {
   int threads_ = 0;
   int idle_threads_ = 0;
   int busy_ = 0;
+  int inline_ = 0;  ///< jobs running on their submitter's thread
   bool stopping_ = false;
   bool saturated_ = false;
   std::function<void(bool)> on_saturation_;

@@ -1,5 +1,6 @@
 #include "metrics.h"
 
+#include <arpa/inet.h>
 #include <netdb.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -196,9 +197,20 @@ MetricsServer::~MetricsServer() {
 
 namespace {
 
-constexpr std::size_t kMaxConnections = 64;  // more wait in the listen backlog
+constexpr std::size_t kMaxConnections = 64;
+constexpr std::size_t kMaxPerPeer = 16;  // connections from one IP address
 constexpr std::size_t kMaxRequestBytes = 16384;
 constexpr auto kConnectionDeadline = std::chrono::seconds(2);
+
+/// The IP address of a peer, as text ("127.0.0.1", "::1"); "" when it is neither family.
+std::string peer_address(const sockaddr_storage& a) {
+  char text[INET6_ADDRSTRLEN] = {};
+  if (a.ss_family == AF_INET)
+    inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in&>(a).sin_addr, text, sizeof text);
+  else if (a.ss_family == AF_INET6)
+    inet_ntop(AF_INET6, &reinterpret_cast<const sockaddr_in6&>(a).sin6_addr, text, sizeof text);
+  return text;
+}
 
 bool request_complete(const std::string& r) {
   return r.find("\r\n\r\n") != std::string::npos || r.find("\n\n") != std::string::npos ||
@@ -211,9 +223,13 @@ bool request_complete(const std::string& r) {
 // kMaxConnections non-blocking connections, each closed after its answer or kConnectionDeadline
 // after it was accepted, whichever comes first. A client that trickles its request (a byte a
 // second) or never reads the answer holds one slot for at most that long, never the endpoint.
+// A new connection is always accepted: when the slots are full (or its peer already holds
+// kMaxPerPeer), the oldest connection still sending its request (of that peer) is closed for it,
+// so silent connections renewed as fast as they expire cannot keep a scraper out.
 void MetricsServer::serve() {
   struct Connection {
     int fd;
+    std::string peer;  ///< the client's IP address
     std::string in, out;
     std::size_t sent = 0;
     bool answering = false;
@@ -223,7 +239,7 @@ void MetricsServer::serve() {
   std::vector<pollfd> fds;
   while (!stopping_) {
     fds.clear();
-    fds.push_back({fd_, static_cast<short>(open.size() < kMaxConnections ? POLLIN : 0), 0});
+    fds.push_back({fd_, POLLIN, 0});
     const auto now = std::chrono::steady_clock::now();
     auto wake = now + std::chrono::milliseconds(200);  // to see stopping_
     for (const Connection& c : open) {
@@ -273,10 +289,32 @@ void MetricsServer::serve() {
     }
     open = std::move(kept);
     if (fds[0].revents & POLLIN) {
-      while (open.size() < kMaxConnections) {
-        const int fd = accept4(fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
+      for (int accepted = 0; accepted < static_cast<int>(kMaxConnections); ++accepted) {
+        sockaddr_storage addr{};
+        socklen_t len = sizeof addr;
+        const int fd =
+            accept4(fd_, reinterpret_cast<sockaddr*>(&addr), &len, SOCK_CLOEXEC | SOCK_NONBLOCK);
         if (fd < 0) break;  // EAGAIN: none left; EMFILE and friends: next round
-        open.push_back({fd, {}, {}, 0, false, after + kConnectionDeadline});
+        std::string peer = peer_address(addr);
+        std::size_t same = 0;
+        for (const Connection& c : open) same += c.peer == peer ? 1 : 0;
+        if (open.size() >= kMaxConnections || same >= kMaxPerPeer) {
+          // The oldest connection still sending its request (of this peer, when it is the peer
+          // that is over its share) makes room; if every one is answering, the new one waits.
+          const bool own = same >= kMaxPerPeer;
+          auto oldest = open.end();
+          for (auto it = open.begin(); it != open.end(); ++it)
+            if (!it->answering && (!own || it->peer == peer) &&
+                (oldest == open.end() || it->deadline < oldest->deadline))
+              oldest = it;
+          if (oldest == open.end()) {
+            close_checked(fd);
+            continue;
+          }
+          close_checked(oldest->fd);
+          open.erase(oldest);
+        }
+        open.push_back({fd, std::move(peer), {}, {}, 0, false, after + kConnectionDeadline});
       }
     }
   }

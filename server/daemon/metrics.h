@@ -17,12 +17,15 @@
 // - MetricsServer listens on host:port (IPv4 "127.0.0.1:9464", IPv6 "[::1]:9464", port 0 picks a
 //   free one, see port()) and answers GET /metrics with Metrics::render() (Content-Type
 //   text/plain; version=0.0.4), GET / with a one-line pointer, other paths 404, other methods
-//   405. One thread serves up to 64 connections at once (poll(2), non-blocking); more wait in the
-//   listen backlog. Every connection is closed after one answer, and 2 s after it was accepted
-//   in any case: a client that trickles its request or never reads holds one slot that long,
-//   and never blocks another client's scrape. The constructor throws std::runtime_error when the
-//   address cannot be parsed or bound. The destructor stops the thread (bounded: it closes the
-//   listening socket, which ends accept()).
+//   405. One thread serves up to 64 connections at once (poll(2), non-blocking), at most 16 of
+//   them from one IP address. Every connection is closed after one answer, and 2 s after it was
+//   accepted in any case: a client that trickles its request or never reads holds one slot that
+//   long, and never blocks another client's scrape. A new connection always gets a slot: when
+//   they are full (or its address holds 16), the oldest connection still sending its request
+//   (from that address, in the second case) is closed for it, so connections that stay silent
+//   and are renewed as they expire cannot keep a scraper out. The constructor throws
+//   std::runtime_error when the address cannot be parsed or bound. The destructor stops the thread
+//   (bounded: it closes the listening socket, which ends accept()).
 #pragma once
 
 #include <atomic>

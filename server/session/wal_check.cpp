@@ -55,7 +55,8 @@ WalCheck check_wal(const std::string& path) {
     // Not a WAL header SQLite would use; frames cannot even be delimited.
     if (b.size() > kHeaderBytes) {
       r.header_damaged = true;
-      r.detail = path + ": the WAL header is damaged (magic or page size): SQLite ignores the whole WAL";
+      r.detail =
+          path + ": the WAL header is damaged (magic or page size): SQLite ignores the whole WAL";
     }
     return r;
   }
@@ -96,12 +97,14 @@ WalCheck check_wal(const std::string& path) {
   r.damaged_pages.insert(0, pending);
   r.lost_acknowledged =
       r.damaged_commits > 0 && (r.header_damaged || r.valid_commits > 0 || r.damaged_frames > 1);
-  r.detail = path + ": " + (r.header_damaged ? std::string("the WAL header's checksum fails") :
-                                               "frame " + std::to_string(r.valid_frames + 1) + "'s checksum fails") +
-             "; SQLite drops " + std::to_string(r.damaged_frames) + " frames holding " +
-             std::to_string(r.damaged_commits) + " committed transactions" +
-             (r.lost_acknowledged ? std::string(" that had been acknowledged")
-                                  : std::string(" (possibly a torn last write, not an acknowledged one)"));
+  r.detail =
+      path + ": " +
+      (r.header_damaged ? std::string("the WAL header's checksum fails")
+                        : "frame " + std::to_string(r.valid_frames + 1) + "'s checksum fails") +
+      "; SQLite drops " + std::to_string(r.damaged_frames) + " frames holding " +
+      std::to_string(r.damaged_commits) + " committed transactions" +
+      (r.lost_acknowledged ? std::string(" that had been acknowledged")
+                           : std::string(" (possibly a torn last write, not an acknowledged one)"));
   return r;
 }
 

@@ -11,6 +11,7 @@
 3. Other paths are 404, POST is 405.
 5. Slow clients (a byte at a time, or nothing) neither delay a scrape beyond 1 s nor stay
    connected beyond the server's 2 s per connection.
+6. Silent connections that fill every slot and are renewed do not delay a scrape beyond 1 s.
 4. vortexd-health: SERVING -> exit 0 (whole server and vortexd.v1.Aerodynamics); an unknown
    service -> 1; nothing listening -> 1; after SIGTERM drain (NOT_SERVING or gone) -> 1.
 """
@@ -95,6 +96,30 @@ def slow_clients(port):
     print(f"slow clients: worst scrape {worst * 1000:.1f} ms beside 12 slow connections; all dropped")
 
 
+def full_slots(port):
+    """6. Silent connections beyond the server's 64 slots, renewed every 0.5 s, do not keep a
+    scraper out: each new connection makes the oldest silent one give way."""
+    import socket
+    import time
+    attackers, worst = [], 0.0
+    for r in range(6):
+        for _ in range(100):
+            try:
+                attackers.append(socket.create_connection(("127.0.0.1", port), timeout=5))
+            except OSError:
+                pass
+        t0 = time.monotonic()
+        status, _, body = scrape(port)
+        worst = max(worst, time.monotonic() - t0)
+        check(status == 200 and "vortexd_sessions_open" in body, f"scrape {r} beside full slots: {status}")
+        time.sleep(0.5)
+    for s in attackers:
+        s.close()
+    check(worst < 1.0, f"a scrape beside {len(attackers)} silent connections took {worst:.3f} s (bound 1 s)")
+    print(f"full slots: worst scrape {worst * 1000:.1f} ms beside {len(attackers)} silent connections "
+          f"opened 100 every 0.5 s")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--vortexd", required=True)
@@ -171,6 +196,7 @@ def main():
         check(scrape(mport, "/nope")[0] == 404, "GET /nope is 404")
         check(scrape(mport, "/metrics", "POST")[0] == 405, "POST /metrics is 405")
         slow_clients(mport)
+        full_slots(mport)
 
         def probe(*args):
             p = subprocess.run([a.health, *args, "--timeout", "3"], capture_output=True, text=True)

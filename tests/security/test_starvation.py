@@ -325,9 +325,10 @@ def big_wing(pb2, label):
 
 def saturation(a, pb2, pb2_grpc, tmp):
     """The call pool's limits (server/daemon/call_pool.h), with --threads 2 (2 call threads, 2
-    calls may wait for them): eight first Steps of fresh 3,200-panel sessions at once make two
-    run, two wait (health NOT_SERVING meanwhile) and four RESOURCE_EXHAUSTED "the daemon is
-    busy"; health is SERVING again afterwards. Then one session with a Step running and 19
+    calls may wait for them): eight first Steps of fresh 3,200-panel sessions at once make three
+    run (one on gRPC's callback thread, call_pool.h's max_inline, and two on the call threads),
+    two wait (health NOT_SERVING meanwhile) and three RESOURCE_EXHAUSTED "the daemon is busy";
+    health is SERVING again afterwards. Then one session with a Step running and 19
     GetLoads behind it: 16 calls in flight are accepted (kMaxCallsPerSession), 4 refused."""
     d = lib.Daemon(a.vortexd, tmp, "vortexd-saturation", ["--threads", "2"])
     try:
@@ -351,7 +352,7 @@ def saturation(a, pb2, pb2_grpc, tmp):
                   flush=True)
             if busy:
                 print(f"    {busy[0]}")
-            check(codes.count("OK") == 4 and codes.count("RESOURCE_EXHAUSTED") == 4, f"codes {codes}")
+            check(codes.count("OK") == 5 and codes.count("RESOURCE_EXHAUSTED") == 3, f"codes {codes}")
             check(all("the daemon is busy" in m for m in busy), f"messages {busy}")
             check(during == "NOT_SERVING" and after == "SERVING", f"health {during} during, {after} after")
 

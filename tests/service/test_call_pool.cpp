@@ -48,7 +48,7 @@ TEST(CallPool, JobsOfOneKeyRunOneAtATimeInOrder) {
   std::mutex m;
   std::atomic<int> inside{0}, most{0};
   {
-    CallPool pool({8, 100, 100});
+    CallPool pool({8, 100, 100, 0});
     for (int i = 0; i < 50; ++i) {
       ASSERT_FALSE(pool.submit("s-1", "session 's-1'", [&, i] {
         const int now = ++inside;
@@ -69,7 +69,7 @@ TEST(CallPool, JobsOfOneKeyRunOneAtATimeInOrder) {
 
 TEST(CallPool, DifferentKeysRunInParallelAndAWaitingKeyHoldsNoThread) {
   Gate gate;
-  CallPool pool({2, 4, 16});
+  CallPool pool({2, 4, 16, 0});
   // Ten jobs of one key wait behind its first: they hold no thread, so a second key still runs.
   for (int i = 0; i < 10; ++i) ASSERT_FALSE(pool.submit("a", "session 'a'", [&] { gate.wait(); }));
   ASSERT_TRUE(gate.reached(1));
@@ -86,7 +86,7 @@ TEST(CallPool, LimitsRefuseWithTheirMessage) {
   std::vector<bool> saturations;
   std::mutex m;
   {
-    CallPool pool({2, 2, 3});
+    CallPool pool({2, 2, 3, 0});
     pool.on_saturation([&](bool s) {
       const std::lock_guard lock(m);
       saturations.push_back(s);
@@ -107,7 +107,8 @@ TEST(CallPool, LimitsRefuseWithTheirMessage) {
     EXPECT_EQ(pool.waiting(), 2);
     const auto busy = pool.submit("", "", [] {});
     ASSERT_TRUE(busy);
-    EXPECT_NE(busy->message.find("the daemon is busy: 2 calls are waiting for one of its 2 call threads"),
+    EXPECT_NE(busy->message.find("the daemon is busy: its 2 call threads (--threads) are all taken "
+                                 "and 2 calls are waiting"),
               std::string::npos)
         << busy->message;
     gate.open();
@@ -121,6 +122,44 @@ TEST(CallPool, RefusesInvalidLimits) {
   EXPECT_THROW(CallPool({0, 1, 1}), std::invalid_argument);
   EXPECT_THROW(CallPool({1, 0, 1}), std::invalid_argument);
   EXPECT_THROW(CallPool({1, 1, 0}), std::invalid_argument);
+  EXPECT_THROW(CallPool({1, 1, 1, -1}), std::invalid_argument);
+}
+
+TEST(CallPool, OneJobRunsOnTheCallerAndWhatQueuesBehindItGoesToTheWorkers) {
+  const auto caller = std::this_thread::get_id();
+  std::thread::id first, second, other;
+  Gate gate;
+  std::atomic<bool> second_done{false}, other_done{false};
+  {
+    CallPool pool({2, 4, 16, 1});
+    // The first job of key 'a' runs here. While it runs, another thread submits a second job
+    // of 'a' (it queues behind) and a job of 'b' (the inline slot is taken: a worker runs it).
+    std::thread helper([&] {
+      ASSERT_TRUE(gate.reached(1));
+      ASSERT_FALSE(pool.submit("a", "session 'a'", [&] {
+        second = std::this_thread::get_id();
+        second_done = true;
+      }));
+      ASSERT_FALSE(pool.submit("b", "session 'b'", [&] {
+        other = std::this_thread::get_id();
+        other_done = true;
+      }));
+      for (int i = 0; i < 2000 && !other_done; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      EXPECT_FALSE(second_done.load()) << "a job of 'a' ran beside the running one";
+      gate.open();
+    });
+    ASSERT_FALSE(pool.submit("a", "session 'a'", [&] {
+      first = std::this_thread::get_id();
+      gate.wait();
+    }));
+    helper.join();
+  }
+  EXPECT_EQ(first, caller);
+  EXPECT_TRUE(second_done.load());
+  EXPECT_NE(second, caller);
+  EXPECT_NE(other, caller);
+  EXPECT_NE(other, std::thread::id());
 }
 
 }  // namespace
