@@ -187,7 +187,8 @@ void Daemon::Impl::start_server() {
   if (options.effective_threads() < options.max_sessions + 2)
     spdlog::warn(
         "event=threads_below_sessions threads={} max_sessions={} detail=\"with a call in "
-        "flight on every session, calls beyond the threads are RESOURCE_EXHAUSTED\"",
+        "flight on every session, calls wait for the threads, and beyond twice the threads are "
+        "RESOURCE_EXHAUSTED\"",
         options.effective_threads(), options.max_sessions);
   builder.SetResourceQuota(quota);
   // No SO_REUSEPORT: a second daemon on a port in use must fail, not share the port.

@@ -93,10 +93,6 @@ void check_rules(const DaemonOptions& o, const Checker& c) {
   const std::string evict = c("idle_evict_seconds") + " needs " + c("data_dir") +
                             " (eviction without a store would lose sessions)";
   if (o.idle_evict_seconds > 0 && o.data_dir.empty()) c.fail("idle_evict_seconds", o.idle_evict_seconds, evict);
-  if (o.threads == 1)
-    c.fail("threads", o.threads,
-           "must be 0 (2 x " + c("max_sessions") + " + " +
-               std::to_string(DaemonOptions::kThreadHeadroom) + ") or >= 2");
   if (o.solver_threads > o.effective_max_solver_threads())
     c.fail("solver_threads", o.solver_threads,
            "must be <= " + c("max_solver_threads") + " (" +

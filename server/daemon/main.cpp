@@ -55,8 +55,9 @@ void add_network_flags(CLI::App& app, DaemonOptions& o) {
                  "Write the bound TCP port (decimal, one line) to this file once listening")
       ->type_name("PATH");
   app.add_option("--threads", o.threads,
-                 "Maximum gRPC server threads (threads) for calls in flight plus the pollers; "
-                 "calls beyond it are RESOURCE_EXHAUSTED; 0 = 2 x max-sessions + 16, else >= 2")
+                 "Call threads (threads): calls running at once (one more may run on gRPC's own "
+                 "thread); as many more may wait, calls beyond are RESOURCE_EXHAUSTED; "
+                 "0 = 2 x max-sessions + 16")
       ->capture_default_str()
       ->check(range(Bounds::threads))
       ->type_name("N");

@@ -234,8 +234,9 @@ TEST(DaemonOptions, ThreadRules) {
   EXPECT_EQ(o.effective_threads(), 416);
   o.threads = 7;
   EXPECT_EQ(o.effective_threads(), 7);
-  o.threads = 1;
-  expect_invalid(o, "threads", "threads = 1: must be 0 (2 x max_sessions + 16) or >= 2");
+  o.threads = 1;  // one call thread (and one call on gRPC's thread: call_pool.h)
+  EXPECT_NO_THROW(o.validate());
+  EXPECT_EQ(o.effective_threads(), 1);
   o = DaemonOptions{};
   o.max_solver_threads = 2;
   o.solver_threads = 3;

@@ -11,7 +11,9 @@
 // - Daemon(options) validates (InvalidOption) and starts nothing. start() does, in this order:
 //   loads the token file (auth_tokens; event=auth), opens the store and recovers its sessions
 //   (data_dir), starts the metrics endpoint (metrics_listen; its port to metrics_port_file),
-//   binds the gRPC port (vortexd.v1.Aerodynamics, grpc.health.v1 SERVING, server reflection;
+//   binds the gRPC port (vortexd.v1.Aerodynamics on call threads (call_pool.h), grpc.health.v1
+//   SERVING (NOT_SERVING while the call threads are saturated), server reflection behind the
+//   tokens (reflection_service.h), 32 HTTP/2 streams per connection;
 //   TLS with tls_cert/tls_key, mutual TLS with tls_client_ca; no SO_REUSEPORT, so a port in use
 //   fails), writes port_file, logs event=listening, tells systemd READY=1 and, when systemd asks
 //   for it, starts the watchdog thread (WATCHDOG=1 every WATCHDOG_USEC / 2). It returns once
@@ -27,8 +29,8 @@
 // - wait(): blocks until the daemon has drained (returns at once if it never started), then
 //   stops the watchdog. main calls it on its main thread while a signal thread calls drain().
 // - The destructor drains with no grace (calls in flight are cancelled) and waits.
-// - Process-wide effects of start(): grpc::EnableDefaultHealthCheckService(true) and the
-//   reflection plugin (both for every later server of the process). The Daemon does not touch
+// - Process-wide effect of start(): grpc::EnableDefaultHealthCheckService(true) (for every
+//   later server of the process). The Daemon does not touch
 //   signals and does not configure logging (main does both); it logs through spdlog's default
 //   logger.
 // - Thread-safety: port(), address(), session_count() may be called from any thread once
@@ -103,13 +105,14 @@ struct DaemonOptions {
   // Network
   std::string listen = "127.0.0.1:50051";  ///< host:port ([::1]:port); port 0 picks a free one
   std::string port_file;                   ///< the bound port is written here; "" = none
-  /// gRPC server threads (calls in flight plus the pollers); calls beyond it are
-  /// RESOURCE_EXHAUSTED. 0 = 2 x max_sessions + kThreadHeadroom: a call in flight for every
-  /// session, the pollers, health and listing calls, and the threads that gRPC's sync server
-  /// is still retiring or starting as calls end and begin, which count against the quota (64
-  /// clients each with a Step in flight got 113 spurious RESOURCE_EXHAUSTED per 6,400 steps
-  /// with 64 threads, still 10 per 3,800 with 80; none with 144 in repeated runs). 1 is
-  /// refused (the sync server needs a poller and a worker).
+  /// Call threads (server/daemon/call_pool.h): the threads that run calls, started when
+  /// needed. One more call may run on the gRPC thread that received it. Calls on one session
+  /// run one at a time and wait without a thread; beyond the threads, as many calls may wait
+  /// for one, and calls beyond those are RESOURCE_EXHAUSTED ("the daemon is busy"). 0 = 2 x
+  /// max_sessions + kThreadHeadroom: every session can have a call running with room for
+  /// listing and creating calls (64 clients each stepping at once: no error in
+  /// Load.Kite64ClientsAtTheDefaults). Waiting calls, idle streams and unread answers hold no
+  /// thread.
   int threads = 0;
   static constexpr int kThreadHeadroom = 16;
   /// threads with 0 resolved (at most Bounds::threads.max).
