@@ -35,7 +35,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
                         PRIVATE spdlog::spdlog)
   target_compile_definitions(vortexd_service PRIVATE VORTEXD_VERSION="${PROJECT_VERSION}")
   # The daemon as a library (include/vortexd/daemon/daemon.h): options, start, drain, wait.
-  add_library(vortexd_daemon daemon.cpp daemon_options.cpp reflection_service.cpp)
+  add_library(vortexd_daemon daemon.cpp daemon_options.cpp reflection_service.cpp memory_trimmer.cpp)
   target_link_libraries(vortexd_daemon PUBLIC vortexd_service PRIVATE vortexd_std_proto spdlog::spdlog)
   add_executable(vortexd main.cpp)
   target_link_libraries(vortexd PRIVATE vortexd_daemon CLI11::CLI11 spdlog::spdlog)

@@ -19,6 +19,7 @@
 #include <spdlog/spdlog.h>
 
 #include "auth.h"
+#include "memory_trimmer.h"
 #include "metrics.h"
 #include "reflection_service.h"
 #include "service.h"
@@ -109,6 +110,7 @@ struct Daemon::Impl {
   std::unique_ptr<AerodynamicsService> service;
   std::unique_ptr<ReflectionService> reflection;
   std::unique_ptr<MetricsServer> metrics_server;
+  std::unique_ptr<MemoryTrimmer> trimmer;
   std::unique_ptr<grpc::Server> server;
   grpc::HealthCheckServiceInterface* health = nullptr;
   std::mutex health_mutex;  ///< orders the pool's saturation changes against drain()
@@ -285,6 +287,8 @@ void Daemon::start() {
   impl_->open_sessions();
   impl_->start_metrics();
   impl_->start_server();
+  // Freed memory back to the system within 2 s once the arenas hold more than 32 MiB of it.
+  impl_->trimmer = std::make_unique<MemoryTrimmer>(std::chrono::seconds(2), std::size_t{32} << 20);
   impl_->announce();
   impl_->start_watchdog();
 }

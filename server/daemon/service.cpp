@@ -3,12 +3,14 @@
 #include <cctype>
 #include <chrono>
 #include <exception>
+#include <memory>
 #include <mutex>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include <grpcpp/support/proto_buffer_reader.h>
 #include <spdlog/spdlog.h>
 
 #include "auth.h"
@@ -257,15 +259,73 @@ grpc::StatusCode status_code(Code code, const grpc::ServerContextBase* context) 
 
 // ---- RPC entry points: the caller, then the in-process implementation ----------------------
 
+namespace {
+
+/// A call's parsed request and its response, alive until the call is finished.
+template <class Request, class Response>
+struct CallState {
+  Request request;
+  Response response;
+};
+
+/// The session a request names ("" for CreateSession, ListSessions, ServerInfo).
+template <class Request>
+const std::string& session_of(const Request& request) {
+  static const std::string none;
+  if constexpr (requires { request.session_id(); }) return request.session_id();
+  else return none;
+}
+
+/// Counts and logs a call answered before it ran (unparsable, or over a limit of the pool).
+void log_refusal(Metrics* metrics, const char* method, const std::string& session_id,
+                 const grpc::CallbackServerContext& context, grpc::StatusCode code,
+                 const std::string& message) {
+  try {
+    if (metrics) metrics->record_call(method, status_code_name(code));
+    spdlog::warn("method={} session={} code={} peer={} error={}", method,
+                 session_id.empty() ? std::string("-") : token(session_id), status_code_name(code),
+                 token(context.peer()), quoted(message));
+  } catch (...) {
+    // Neither counting nor logging may turn an answer into a crash.
+  }
+}
+
+}  // namespace
+
 template <class Request, class Response>
 grpc::ServerUnaryReactor* AerodynamicsService::start(const char* method,
                                                      grpc::CallbackServerContext* context,
-                                                     const Request* request, Response* response,
-                                                     const std::string& session_id) {
+                                                     const grpc::ByteBuffer* request,
+                                                     grpc::ByteBuffer* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  auto call = std::make_shared<CallState<Request, Response>>();
+  {
+    auto* bytes = const_cast<grpc::ByteBuffer*>(request);  // ours until the call ends
+    const std::size_t size = bytes->Length();
+    grpc::ProtoBufferReader reader(bytes);
+    const bool parsed = call->request.ParseFromZeroCopyStream(&reader);
+    bytes->Clear();  // the bytes go as soon as they are parsed
+    if (!parsed) {
+      const std::string message = "the request (" + std::to_string(size) +
+                                  " bytes) is not a valid " + Request::descriptor()->full_name();
+      log_refusal(options_.metrics, method, {}, *context, grpc::StatusCode::INVALID_ARGUMENT,
+                  message);
+      reactor->Finish(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, message));
+      return reactor;
+    }
+  }
+  const std::string& session_id = session_of(call->request);
   Caller caller = caller_of(context);
+  const auto finish = [this, call, response, reactor](const Caller& c) {
+    grpc::Status status = invoke(c, call->request, &call->response);
+    if (status.ok()) {
+      bool own = false;
+      status = grpc::SerializationTraits<Response>::Serialize(call->response, response, &own);
+    }
+    reactor->Finish(status);
+  };
   if (caller.auth_error) {  // answered here: a caller without credentials gets no queue place
-    reactor->Finish(invoke(caller, *request, response));
+    finish(caller);
     return reactor;
   }
   // One queue per session and owner (a call naming another owner's session cannot delay the
@@ -273,75 +333,70 @@ grpc::ServerUnaryReactor* AerodynamicsService::start(const char* method,
   const std::string key = session_id.empty() || session_id.size() > kMaxTextLength
                               ? std::string()
                               : caller.owner + '\n' + session_id;
-  auto refused = calls_->submit(
-      key, "session '" + session_id + "'", [this, caller, request, response, reactor] {
-        grpc::Status status;
-        if (caller.context->IsCancelled()) {
-          status = grpc::Status(grpc::StatusCode::CANCELLED,
-                                "the call was given up while it waited for its turn");
-        } else {
-          status = invoke(caller, *request, response);
-        }
-        reactor->Finish(status);
-      });
+  auto refused = calls_->submit(key, "session '" + session_id + "'", [caller, reactor, finish] {
+    if (caller.context->IsCancelled())
+      reactor->Finish(grpc::Status(grpc::StatusCode::CANCELLED,
+                                   "the call was given up while it waited for its turn"));
+    else finish(caller);
+  });
   if (refused) {
-    try {
-      if (options_.metrics) options_.metrics->record_call(method, "RESOURCE_EXHAUSTED");
-      spdlog::warn("method={} session={} code=RESOURCE_EXHAUSTED peer={} error={}", method,
-                   session_id.empty() ? std::string("-") : token(session_id),
-                   token(context->peer()), quoted(refused->message));
-    } catch (...) {
-      // Neither counting nor logging may turn an answer into a crash.
-    }
+    log_refusal(options_.metrics, method, session_id, *context,
+                grpc::StatusCode::RESOURCE_EXHAUSTED, refused->message);
     reactor->Finish(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, cut(refused->message)));
   }
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AerodynamicsService::CreateSession(
-    grpc::CallbackServerContext* context, const v1::CreateSessionRequest* request,
-    v1::CreateSessionResponse* response) {
-  return start("CreateSession", context, request, response, {});
+grpc::ServerUnaryReactor* AerodynamicsService::CreateSession(grpc::CallbackServerContext* context,
+                                                             const grpc::ByteBuffer* request,
+                                                             grpc::ByteBuffer* response) {
+  return start<v1::CreateSessionRequest, v1::CreateSessionResponse>("CreateSession", context,
+                                                                    request, response);
 }
 grpc::ServerUnaryReactor* AerodynamicsService::SetState(grpc::CallbackServerContext* context,
-                                                        const v1::SetStateRequest* request,
-                                                        v1::SetStateResponse* response) {
-  return start("SetState", context, request, response, request->session_id());
+                                                        const grpc::ByteBuffer* request,
+                                                        grpc::ByteBuffer* response) {
+  return start<v1::SetStateRequest, v1::SetStateResponse>("SetState", context, request, response);
 }
 grpc::ServerUnaryReactor* AerodynamicsService::Step(grpc::CallbackServerContext* context,
-                                                    const v1::StepRequest* request,
-                                                    v1::StepResponse* response) {
-  return start("Step", context, request, response, request->session_id());
+                                                    const grpc::ByteBuffer* request,
+                                                    grpc::ByteBuffer* response) {
+  return start<v1::StepRequest, v1::StepResponse>("Step", context, request, response);
 }
 grpc::ServerUnaryReactor* AerodynamicsService::GetLoads(grpc::CallbackServerContext* context,
-                                                        const v1::GetLoadsRequest* request,
-                                                        v1::GetLoadsResponse* response) {
-  return start("GetLoads", context, request, response, request->session_id());
+                                                        const grpc::ByteBuffer* request,
+                                                        grpc::ByteBuffer* response) {
+  return start<v1::GetLoadsRequest, v1::GetLoadsResponse>("GetLoads", context, request, response);
 }
 grpc::ServerUnaryReactor* AerodynamicsService::SaveState(grpc::CallbackServerContext* context,
-                                                         const v1::SaveStateRequest* request,
-                                                         v1::SaveStateResponse* response) {
-  return start("SaveState", context, request, response, request->session_id());
+                                                         const grpc::ByteBuffer* request,
+                                                         grpc::ByteBuffer* response) {
+  return start<v1::SaveStateRequest, v1::SaveStateResponse>("SaveState", context, request,
+                                                            response);
 }
 grpc::ServerUnaryReactor* AerodynamicsService::RestoreState(grpc::CallbackServerContext* context,
-                                                            const v1::RestoreStateRequest* request,
-                                                            v1::RestoreStateResponse* response) {
-  return start("RestoreState", context, request, response, request->session_id());
+                                                            const grpc::ByteBuffer* request,
+                                                            grpc::ByteBuffer* response) {
+  return start<v1::RestoreStateRequest, v1::RestoreStateResponse>("RestoreState", context, request,
+                                                                  response);
 }
 grpc::ServerUnaryReactor* AerodynamicsService::CloseSession(grpc::CallbackServerContext* context,
-                                                            const v1::CloseSessionRequest* request,
-                                                            v1::CloseSessionResponse* response) {
-  return start("CloseSession", context, request, response, request->session_id());
+                                                            const grpc::ByteBuffer* request,
+                                                            grpc::ByteBuffer* response) {
+  return start<v1::CloseSessionRequest, v1::CloseSessionResponse>("CloseSession", context, request,
+                                                                  response);
 }
 grpc::ServerUnaryReactor* AerodynamicsService::ListSessions(grpc::CallbackServerContext* context,
-                                                            const v1::ListSessionsRequest* request,
-                                                            v1::ListSessionsResponse* response) {
-  return start("ListSessions", context, request, response, {});
+                                                            const grpc::ByteBuffer* request,
+                                                            grpc::ByteBuffer* response) {
+  return start<v1::ListSessionsRequest, v1::ListSessionsResponse>("ListSessions", context, request,
+                                                                  response);
 }
 grpc::ServerUnaryReactor* AerodynamicsService::ServerInfo(grpc::CallbackServerContext* context,
-                                                          const v1::ServerInfoRequest* request,
-                                                          v1::ServerInfoResponse* response) {
-  return start("ServerInfo", context, request, response, {});
+                                                          const grpc::ByteBuffer* request,
+                                                          grpc::ByteBuffer* response) {
+  return start<v1::ServerInfoRequest, v1::ServerInfoResponse>("ServerInfo", context, request,
+                                                              response);
 }
 
 grpc::Status AerodynamicsService::invoke(const Caller& c, const v1::CreateSessionRequest& request,

@@ -9,6 +9,9 @@
 //   pool's limits (ServiceOptions::calls: --threads call threads, as many calls waiting for
 //   them, kMaxCallsPerSession per session) a call is RESOURCE_EXHAUSTED at once, saying which
 //   limit. A call whose client gave up while it waited is CANCELLED without being run.
+// - Requests arrive as bytes and are parsed here: bytes that are not the method's request are
+//   INVALID_ARGUMENT "the request (N bytes) is not a valid vortexd.v1.StepRequest", and the bytes
+//   are freed as soon as they are parsed.
 // - Every call that runs: convert the request (convert.h), get the session, lock
 //   session->mutex() for the call, call the session, convert the answer back.
 // - Errors: session::SessionError codes map to gRPC codes in one place (status_code()); any
@@ -97,38 +100,51 @@ struct Caller {
 /// to_setup() under `limits` (unparsable bytes are kDataLoss).
 session::Rebuild rebuild_from_request(const session::Limits& limits);
 
-class AerodynamicsService final : public vortexd::v1::Aerodynamics::CallbackService {
+/// The service's gRPC base: every method on the callback API with raw bytes, so that the
+/// service parses each request itself (an unparsable one is INVALID_ARGUMENT naming its type,
+/// where gRPC's own parsing answers UNIMPLEMENTED) and frees its bytes once parsed.
+using AerodynamicsRawService = v1::Aerodynamics::WithRawCallbackMethod_CreateSession<
+    v1::Aerodynamics::WithRawCallbackMethod_SetState<v1::Aerodynamics::WithRawCallbackMethod_Step<
+        v1::Aerodynamics::WithRawCallbackMethod_GetLoads<
+            v1::Aerodynamics::WithRawCallbackMethod_SaveState<
+                v1::Aerodynamics::WithRawCallbackMethod_RestoreState<
+                    v1::Aerodynamics::WithRawCallbackMethod_CloseSession<
+                        v1::Aerodynamics::WithRawCallbackMethod_ListSessions<
+                            v1::Aerodynamics::WithRawCallbackMethod_ServerInfo<
+                                v1::Aerodynamics::Service>>>>>>>>>;
+
+class AerodynamicsService final : public AerodynamicsRawService {
  public:
   /// Throws std::invalid_argument for an invalid options.replica_id.
   explicit AerodynamicsService(session::SessionManager& sessions, ServiceOptions options = {});
 
   grpc::ServerUnaryReactor* CreateSession(grpc::CallbackServerContext* context,
-                                          const v1::CreateSessionRequest* request,
-                                          v1::CreateSessionResponse* response) override;
+                                          const grpc::ByteBuffer* request,
+                                          grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* SetState(grpc::CallbackServerContext* context,
-                                     const v1::SetStateRequest* request,
-                                     v1::SetStateResponse* response) override;
+                                     const grpc::ByteBuffer* request,
+                                     grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* Step(grpc::CallbackServerContext* context,
-                                 const v1::StepRequest* request,
-                                 v1::StepResponse* response) override;
+                                 const grpc::ByteBuffer* request,
+                                 grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* GetLoads(grpc::CallbackServerContext* context,
-                                     const v1::GetLoadsRequest* request,
-                                     v1::GetLoadsResponse* response) override;
+                                     const grpc::ByteBuffer* request,
+                                     grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* SaveState(grpc::CallbackServerContext* context,
-                                      const v1::SaveStateRequest* request,
-                                      v1::SaveStateResponse* response) override;
+                                      const grpc::ByteBuffer* request,
+                                      grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* RestoreState(grpc::CallbackServerContext* context,
-                                         const v1::RestoreStateRequest* request,
-                                         v1::RestoreStateResponse* response) override;
+                                         const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* CloseSession(grpc::CallbackServerContext* context,
-                                         const v1::CloseSessionRequest* request,
-                                         v1::CloseSessionResponse* response) override;
+                                         const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* context,
-                                         const v1::ListSessionsRequest* request,
-                                         v1::ListSessionsResponse* response) override;
+                                         const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* ServerInfo(grpc::CallbackServerContext* context,
-                                       const v1::ServerInfoRequest* request,
-                                       v1::ServerInfoResponse* response) override;
+                                       const grpc::ByteBuffer* request,
+                                       grpc::ByteBuffer* response) override;
 
   /// The caller of a gRPC call: its context and, with tokens, its owner or auth error.
   Caller caller_of(const grpc::ServerContextBase* context) const;
@@ -156,11 +172,11 @@ class AerodynamicsService final : public vortexd::v1::Aerodynamics::CallbackServ
   /// Turns the manager's kNotFound / kPermissionDenied into the answer the header describes.
   [[noreturn]] void refuse(const session::SessionError& e, const std::string& id) const;
 
-  /// Hands a gRPC call to the pool (key: the session it names, "" for none); see the header.
+  /// Parses a gRPC call's request and hands the call to the pool, keyed by the session it
+  /// names (see the header).
   template <class Request, class Response>
   grpc::ServerUnaryReactor* start(const char* method, grpc::CallbackServerContext* context,
-                                  const Request* request, Response* response,
-                                  const std::string& session_id);
+                                  const grpc::ByteBuffer* request, grpc::ByteBuffer* response);
 
   session::SessionManager& sessions_;
   ServiceOptions options_;

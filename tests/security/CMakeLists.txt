@@ -27,4 +27,8 @@ if(TARGET vortexd)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_starvation.py --vortexd $<TARGET_FILE:vortexd>
                    --nginx ${VORTEXD_NGINX_FOR_SECURITY})
   set_tests_properties(Security.Starvation PROPERTIES TIMEOUT 180)
+  # Unparsable and oversized requests: the right code, and their memory given back (12 s).
+  add_test(NAME Security.RefusedMessages
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_refused_messages.py --vortexd $<TARGET_FILE:vortexd>)
+  set_tests_properties(Security.RefusedMessages PROPERTIES TIMEOUT 120)
 endif()

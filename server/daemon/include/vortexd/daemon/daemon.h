@@ -15,8 +15,9 @@
 //   SERVING (NOT_SERVING while the call threads are saturated), server reflection behind the
 //   tokens (reflection_service.h), 32 HTTP/2 streams per connection;
 //   TLS with tls_cert/tls_key, mutual TLS with tls_client_ca; no SO_REUSEPORT, so a port in use
-//   fails), writes port_file, logs event=listening, tells systemd READY=1 and, when systemd asks
-//   for it, starts the watchdog thread (WATCHDOG=1 every WATCHDOG_USEC / 2). It returns once
+//   fails), starts the MemoryTrimmer (memory_trimmer.h: freed memory back to the system every
+//   2 s once glibc holds more than 32 MiB of it), writes port_file, logs event=listening,
+//   tells systemd READY=1 and, when systemd asks for it, starts the watchdog thread (WATCHDOG=1 every WATCHDOG_USEC / 2). It returns once
 //   the daemon is serving. Failures: StartError for the port, the port files, the TLS files
 //   and the metrics address (event() and details() are the log line main prints:
 //   "event=listen_failed address=127.0.0.1:50051 error=\"cannot bind\""); std::runtime_error
