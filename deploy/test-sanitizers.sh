@@ -2,10 +2,10 @@
 # The sanitizer stage of CI (.ci/run calls it after deploy/test.sh):
 #   1. ASan + UBSan (CMakePresets "asan": clang, -O1, line tables only; about as fast to build as
 #      the release build): build everything, run the CTest suite except the six longest runs
-#      (ASAN_EXCLUDE below, each with its reason).
-#   2. ThreadSanitizer (preset "tsan", GCC): the concurrency test
-#      Service.ConcurrentClientsMatchSerialReplay and the durability unit tests, with
-#      tests/sanitizers/tsan.supp (Debian's uninstrumented gRPC / absl / protobuf / libgomp only).
+#      and two checks that do not apply (ASAN_EXCLUDE below, each with its reason).
+#   2. ThreadSanitizer (preset "tsan", GCC): the concurrency tests
+#      Service.ConcurrentClientsMatchSerialReplay and CallPool.*, and the durability unit tests,
+#      with tests/sanitizers/tsan.supp (Debian's uninstrumented gRPC / absl / protobuf / libgomp only).
 #   3. libFuzzer (clang, ASan + UBSan): tests/fuzz/run_fuzz.sh for FUZZ_SECONDS (60) s on the
 #      service's request handlers; prints executions and coverage.
 # Options: SANITIZERS="asan tsan fuzz" (subset), JOBS (2). Exit non-zero on the first failure.
@@ -14,7 +14,8 @@ cd "$(dirname "$0")/.."
 jobs="${JOBS:-2}"
 stages="${SANITIZERS:-asan tsan fuzz}"
 # Not run under ASan (each is run by deploy/test.sh in the release build). Measured under this
-# build on 2 cores, the rest of the suite takes about 4 min; these six would add about 29 min:
+# build on 2 cores, the rest of the suite takes about 4 min; the six long runs would add about
+# 29 min:
 # - Unsteady.ImpulsiveStartConvergesToSteadyFixedWake{Prescribed,FreeWake} (516 s, 399 s) and
 #   Unsteady.TinyStepsDoNotDegenerateTheWake (110 s): long time-marching runs of the engine code
 #   that Unsteady.MixedStepSizes*, Invariance.* and the service tests run under ASan too;
@@ -25,8 +26,10 @@ stages="${SANITIZERS:-asan tsan fuzz}"
 #   BitForBit (kept, with KiteGeometry.*, KiteSystem.*, KiteController.*, KiteProgram.*);
 # - Deploy.Dockerfile: checks that the image's runtime packages cover the shipped (GCC, libgomp)
 #   binaries' shared libraries; the clang binaries here link libomp5 instead.
+# - Security.RefusedMessages: checks that glibc's malloc gives freed memory back
+#   (memory_trimmer.h); ASan has its own allocator, which malloc_trim does not touch.
 # Run them too with: ASAN_EXCLUDE='^Deploy\.Dockerfile$' bash deploy/test-sanitizers.sh
-ASAN_EXCLUDE="${ASAN_EXCLUDE:-^Unsteady\.(ImpulsiveStart|TinySteps)|^KiteCosim\.(ParkedKiteMatchesTheForceBalance|OppositeSteeringMirrorsTheTrajectory|HalvingTheLargestStepChangesMeansByLessThanAQuarterPercent|RejectedStepsDoNotFallToH0AndTheRawLoadsStayBounded)\$|^Deploy\.Dockerfile\$}"
+ASAN_EXCLUDE="${ASAN_EXCLUDE:-^Unsteady\.(ImpulsiveStart|TinySteps)|^KiteCosim\.(ParkedKiteMatchesTheForceBalance|OppositeSteeringMirrorsTheTrajectory|HalvingTheLargestStepChangesMeansByLessThanAQuarterPercent|RejectedStepsDoNotFallToH0AndTheRawLoadsStayBounded)\$|^Deploy\.Dockerfile\$|^Security\.RefusedMessages\$}"
 supp="$PWD/tests/sanitizers"
 t0=$(date +%s)
 # Wall time and the CPU time (user + sys) of everything run so far: on a loaded machine the wall
@@ -56,9 +59,9 @@ if [[ " $stages " == *" tsan "* ]]; then
   stamp "ThreadSanitizer: configure and build build/tsan (vortexd, test_service, test_durability)"
   cmake --preset tsan >/dev/null
   cmake --build build/tsan -j "$jobs" --target vortexd test_service test_durability
-  stamp "ThreadSanitizer: Service.ConcurrentClientsMatchSerialReplay, Durability.*"
+  stamp "ThreadSanitizer: Service.ConcurrentClientsMatchSerialReplay, CallPool.*, Durability.*"
   export TSAN_OPTIONS="suppressions=$supp/tsan.supp:halt_on_error=1:second_deadlock_stack=1:report_signal_unsafe=0"
-  build/tsan/bin/test_service --gtest_filter='Service.ConcurrentClientsMatchSerialReplay'
+  build/tsan/bin/test_service --gtest_filter='Service.ConcurrentClientsMatchSerialReplay:CallPool.*'
   build/tsan/bin/test_durability
   unset TSAN_OPTIONS
 fi
