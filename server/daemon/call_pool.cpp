@@ -31,7 +31,8 @@ std::optional<CallPool::Refusal> CallPool::submit(const std::string& key, const 
     if (stopping_) return Refusal{"the daemon is shutting down"};
     // Workers not running a job (idle, starting, or not yet started) will take the ready jobs.
     const auto free_workers = static_cast<std::size_t>(options_.max_workers - busy_);
-    const bool queue_full = ready_.size() >= static_cast<std::size_t>(options_.max_waiting) + free_workers;
+    const bool queue_full =
+        ready_.size() >= static_cast<std::size_t>(options_.max_waiting) + free_workers;
     const auto full = [&] {
       return Refusal{"the daemon is busy: its " + std::to_string(options_.max_workers) +
                      " call threads (--threads) are all taken and " +
@@ -55,9 +56,10 @@ std::optional<CallPool::Refusal> CallPool::submit(const std::string& key, const 
       const auto found = keys_.find(key);
       if (found != keys_.end()) {
         if (found->second.jobs.size() >= static_cast<std::size_t>(options_.max_per_key))
-          return Refusal{name + " already has " + std::to_string(found->second.jobs.size()) +
-                         " calls in flight, the most it may have (its calls run one at a time): wait "
-                         "for an answer before sending more"};
+          return Refusal{
+              name + " already has " + std::to_string(found->second.jobs.size()) +
+              " calls in flight, the most it may have (its calls run one at a time): wait "
+              "for an answer before sending more"};
         found->second.jobs.push_back(std::move(job));  // runs after the ones before it
         return std::nullopt;
       }
@@ -130,10 +132,8 @@ void CallPool::worker(std::list<std::thread>::iterator self) {
     if (!ready.key.empty()) {
       const auto it = keys_.find(ready.key);
       it->second.jobs.pop_front();
-      if (it->second.jobs.empty())
-        keys_.erase(it);
-      else
-        ready_.push_back(Ready{nullptr, ready.key});  // behind the other keys' calls: fair
+      if (it->second.jobs.empty()) keys_.erase(it);
+      else ready_.push_back(Ready{nullptr, ready.key});  // behind the other keys' calls: fair
     }
     notify = update_saturation();
     if (notify) {

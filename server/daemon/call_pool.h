@@ -65,7 +65,8 @@ class CallPool {
   CallPool& operator=(const CallPool&) = delete;
 
   /// `name`: what the refusal of the per-key limit calls the key ("session 's-1'").
-  std::optional<Refusal> submit(const std::string& key, const std::string& name, std::function<void()> job);
+  std::optional<Refusal> submit(const std::string& key, const std::string& name,
+                                std::function<void()> job);
 
   bool saturated() const;
   void on_saturation(std::function<void(bool saturated)> callback);
@@ -103,8 +104,9 @@ class CallPool {
   bool stopping_ = false;
   bool saturated_ = false;
   std::function<void(bool)> on_saturation_;
-  std::list<std::thread> running_;     ///< the live threads
-  std::vector<std::thread> finished_;  ///< ended threads, joined when the next starts or by the destructor
+  std::list<std::thread> running_;  ///< the live threads
+  std::vector<std::thread>
+      finished_;  ///< ended threads, joined when the next starts or by the destructor
 };
 
 }  // namespace vortexd::daemon

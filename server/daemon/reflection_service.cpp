@@ -13,10 +13,10 @@ namespace vortexd::daemon {
 
 namespace {
 
-using grpc::reflection::v1alpha::ServerReflectionRequest;
-using grpc::reflection::v1alpha::ServerReflectionResponse;
 using google::protobuf::DescriptorPool;
 using google::protobuf::FileDescriptor;
+using grpc::reflection::v1alpha::ServerReflectionRequest;
+using grpc::reflection::v1alpha::ServerReflectionResponse;
 
 constexpr int kNotFound = 5;         // grpc::StatusCode::NOT_FOUND
 constexpr int kInvalidArgument = 3;  // grpc::StatusCode::INVALID_ARGUMENT
@@ -27,7 +27,8 @@ void error(ServerReflectionResponse* response, int code, std::string message) {
 }
 
 /// `file` and what it imports, transitively, skipping the files in `sent` (and adding them).
-void add_file(const FileDescriptor* file, ServerReflectionResponse* response, std::vector<std::string>& sent) {
+void add_file(const FileDescriptor* file, ServerReflectionResponse* response,
+              std::vector<std::string>& sent) {
   std::vector<const FileDescriptor*> todo{file};
   while (!todo.empty()) {
     const FileDescriptor* f = todo.back();
@@ -36,7 +37,8 @@ void add_file(const FileDescriptor* file, ServerReflectionResponse* response, st
     sent.push_back(f->name());
     google::protobuf::FileDescriptorProto proto;
     f->CopyTo(&proto);
-    proto.SerializeToString(response->mutable_file_descriptor_response()->add_file_descriptor_proto());
+    proto.SerializeToString(
+        response->mutable_file_descriptor_response()->add_file_descriptor_proto());
     for (int i = 0; i < f->dependency_count(); ++i) todo.push_back(f->dependency(i));
   }
 }
@@ -54,9 +56,11 @@ const FileDescriptor* file_of_symbol(const std::string& symbol) {
   return nullptr;
 }
 
-class Reactor final : public grpc::ServerBidiReactor<ServerReflectionRequest, ServerReflectionResponse> {
+class Reactor final
+    : public grpc::ServerBidiReactor<ServerReflectionRequest, ServerReflectionResponse> {
  public:
-  Reactor(const ReflectionService& service, grpc::CallbackServerContext* context) : service_(service) {
+  Reactor(const ReflectionService& service, grpc::CallbackServerContext* context)
+      : service_(service) {
     const std::string refused = service_.auth_error(*context);
     if (!refused.empty()) {
       Finish(grpc::Status(grpc::StatusCode::UNAUTHENTICATED, refused));
@@ -100,53 +104,55 @@ std::string ReflectionService::auth_error(const grpc::CallbackServerContext& con
   if (!tokens_) return {};
   const auto range = context.client_metadata().equal_range("authorization");
   std::vector<std::string_view> values;
-  for (auto it = range.first; it != range.second; ++it) values.emplace_back(it->second.data(), it->second.size());
+  for (auto it = range.first; it != range.second; ++it)
+    values.emplace_back(it->second.data(), it->second.size());
   std::string message;
   if (owner_of_call(*tokens_, values, &message)) return {};
   return message;
 }
 
-grpc::ServerBidiReactor<ServerReflectionRequest, ServerReflectionResponse>* ReflectionService::ServerReflectionInfo(
-    grpc::CallbackServerContext* context) {
+grpc::ServerBidiReactor<ServerReflectionRequest, ServerReflectionResponse>*
+ReflectionService::ServerReflectionInfo(grpc::CallbackServerContext* context) {
   return new Reactor(*this, context);
 }
 
-void ReflectionService::answer(const ServerReflectionRequest& request, ServerReflectionResponse* response,
+void ReflectionService::answer(const ServerReflectionRequest& request,
+                               ServerReflectionResponse* response,
                                std::vector<std::string>& sent) const {
   response->set_valid_host(request.host());
   *response->mutable_original_request() = request;
   const DescriptorPool* pool = DescriptorPool::generated_pool();
   switch (request.message_request_case()) {
     case ServerReflectionRequest::kListServices:
-      for (const std::string& name : services_) response->mutable_list_services_response()->add_service()->set_name(name);
+      for (const std::string& name : services_)
+        response->mutable_list_services_response()->add_service()->set_name(name);
       return;
     case ServerReflectionRequest::kFileByFilename:
       if (const FileDescriptor* f = pool->FindFileByName(request.file_by_filename()))
         add_file(f, response, sent);
-      else
-        error(response, kNotFound, "no file named '" + request.file_by_filename() + "'");
+      else error(response, kNotFound, "no file named '" + request.file_by_filename() + "'");
       return;
     case ServerReflectionRequest::kFileContainingSymbol:
       if (const FileDescriptor* f = file_of_symbol(request.file_containing_symbol()))
         add_file(f, response, sent);
-      else
-        error(response, kNotFound, "no symbol named '" + request.file_containing_symbol() + "'");
+      else error(response, kNotFound, "no symbol named '" + request.file_containing_symbol() + "'");
       return;
     case ServerReflectionRequest::kFileContainingExtension: {
       const auto& x = request.file_containing_extension();
       const auto* type = pool->FindMessageTypeByName(x.containing_type());
       const auto* field = type ? pool->FindExtensionByNumber(type, x.extension_number()) : nullptr;
-      if (field)
-        add_file(field->file(), response, sent);
+      if (field) add_file(field->file(), response, sent);
       else
         error(response, kNotFound,
-              "no extension " + std::to_string(x.extension_number()) + " of '" + x.containing_type() + "'");
+              "no extension " + std::to_string(x.extension_number()) + " of '" +
+                  x.containing_type() + "'");
       return;
     }
     case ServerReflectionRequest::kAllExtensionNumbersOfType: {
       const auto* type = pool->FindMessageTypeByName(request.all_extension_numbers_of_type());
       if (!type) {
-        error(response, kNotFound, "no message type named '" + request.all_extension_numbers_of_type() + "'");
+        error(response, kNotFound,
+              "no message type named '" + request.all_extension_numbers_of_type() + "'");
         return;
       }
       std::vector<const google::protobuf::FieldDescriptor*> extensions;
@@ -156,8 +162,7 @@ void ReflectionService::answer(const ServerReflectionRequest& request, ServerRef
       for (const auto* e : extensions) numbers->add_extension_number(e->number());
       return;
     }
-    case ServerReflectionRequest::MESSAGE_REQUEST_NOT_SET:
-      break;
+    case ServerReflectionRequest::MESSAGE_REQUEST_NOT_SET: break;
   }
   error(response, kInvalidArgument, "the request names no reflection query");
 }

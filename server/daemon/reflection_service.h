@@ -32,7 +32,8 @@ namespace vortexd::daemon {
 
 class TokenTable;
 
-class ReflectionService final : public grpc::reflection::v1alpha::ServerReflection::CallbackService {
+class ReflectionService final
+    : public grpc::reflection::v1alpha::ServerReflection::CallbackService {
  public:
   /// `services`: the full names to list; `tokens` (not owned, may be null = no authentication).
   ReflectionService(std::vector<std::string> services, const TokenTable* tokens);

@@ -323,6 +323,19 @@ def big_wing(pb2, label):
     return req
 
 
+def outcomes(futures):
+    """The code name of each call (in order) and the messages of those that failed."""
+    codes, messages = [], []
+    for f in futures:
+        try:
+            f.result()
+            codes.append("OK")
+        except grpc.RpcError as e:
+            codes.append(e.code().name)
+            messages.append(e.details())
+    return codes, messages
+
+
 def saturation(a, pb2, pb2_grpc, tmp):
     """The call pool's limits (server/daemon/call_pool.h), with --threads 2 (2 call threads, 2
     calls may wait for them): eight first Steps of fresh 3,200-panel sessions at once make three
@@ -338,14 +351,7 @@ def saturation(a, pb2, pb2_grpc, tmp):
             futures = [stub.Step.future(pb2.StepRequest(session_id=s, dt=0.01), timeout=60) for s in sids]
             time.sleep(0.05)
             during = health(ch)
-            codes, busy = [], []
-            for f in futures:
-                try:
-                    f.result()
-                    codes.append("OK")
-                except grpc.RpcError as e:
-                    codes.append(e.code().name)
-                    busy.append(e.details())
+            codes, busy = outcomes(futures)
             after = health(ch)
             print(f"  --threads 2, 8 first steps at once: {codes.count('OK')} OK, "
                   f"{codes.count('RESOURCE_EXHAUSTED')} RESOURCE_EXHAUSTED; health {during} during, {after} after",
@@ -359,14 +365,7 @@ def saturation(a, pb2, pb2_grpc, tmp):
             sid = stub.CreateSession(big_wing(pb2, "one"), timeout=30).session.session_id
             calls = [stub.Step.future(pb2.StepRequest(session_id=sid, dt=0.01), timeout=60)]
             calls += [stub.GetLoads.future(pb2.GetLoadsRequest(session_id=sid), timeout=60) for _ in range(19)]
-            codes, refused = [], []
-            for f in calls:
-                try:
-                    f.result()
-                    codes.append("OK")
-                except grpc.RpcError as e:
-                    codes.append(e.code().name)
-                    refused.append(e.details())
+            codes, refused = outcomes(calls)
             print(f"  one session, 20 calls at once: {codes.count('OK')} OK, {len(refused)} refused", flush=True)
             if refused:
                 print(f"    {refused[0]}")

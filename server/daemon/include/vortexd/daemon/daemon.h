@@ -17,12 +17,12 @@
 //   TLS with tls_cert/tls_key, mutual TLS with tls_client_ca; no SO_REUSEPORT, so a port in use
 //   fails), starts the MemoryTrimmer (memory_trimmer.h: freed memory back to the system every
 //   2 s once glibc holds more than 32 MiB of it), writes port_file, logs event=listening,
-//   tells systemd READY=1 and, when systemd asks for it, starts the watchdog thread (WATCHDOG=1 every WATCHDOG_USEC / 2). It returns once
-//   the daemon is serving. Failures: StartError for the port, the port files, the TLS files
-//   and the metrics address (event() and details() are the log line main prints:
-//   "event=listen_failed address=127.0.0.1:50051 error=\"cannot bind\""); std::runtime_error
-//   for the token file and the store; whatever is started is stopped again. start() once only
-//   (std::logic_error otherwise).
+//   tells systemd READY=1 and, when systemd asks for it, starts the watchdog thread (WATCHDOG=1
+//   every WATCHDOG_USEC / 2). It returns once the daemon is serving. Failures: StartError for the
+//   port, the port files, the TLS files and the metrics address (event() and details() are the log
+//   line main prints: "event=listen_failed address=127.0.0.1:50051 error=\"cannot bind\"");
+//   std::runtime_error for the token file and the store; whatever is started is stopped again.
+//   start() once only (std::logic_error otherwise).
 // - drain(): STOPPING=1 to systemd, health NOT_SERVING, stop accepting calls, let the calls in
 //   flight finish for at most drain_timeout s (then they are cancelled); returns when no call is
 //   left. Idempotent and thread-safe (a second caller waits for the first); a no-op before
