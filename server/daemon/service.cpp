@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <grpcpp/support/proto_buffer_reader.h>
@@ -56,6 +57,46 @@ class CancelPoll {
  private:
   std::chrono::steady_clock::time_point last_;
 };
+
+// At most kErrorLinesPerSecond warn lines of failed calls per second; the rest are counted and
+// reported in one line when the next second's first error is logged. A client that sends
+// thousands of bad calls a second (or a rapid reset) must not fill the disk or spend the daemon's
+// time on logging.
+constexpr int kErrorLinesPerSecond = 50;
+
+/// True when this error line may be written; `suppressed` gets the lines dropped before it.
+bool error_line_allowed(long long* suppressed) {
+  static std::mutex mutex;
+  static std::chrono::steady_clock::time_point second{};
+  static int lines = 0;
+  static long long dropped = 0;
+  const auto now = std::chrono::steady_clock::now();
+  const std::lock_guard lock(mutex);
+  if (now - second >= std::chrono::seconds(1)) {
+    second = now;
+    lines = 0;
+  }
+  if (lines >= kErrorLinesPerSecond) {
+    ++dropped;
+    return false;
+  }
+  ++lines;
+  *suppressed = dropped;
+  dropped = 0;
+  return true;
+}
+
+/// Logs a failed call's warn line, within the budget above.
+template <class... Args>
+void warn_error(spdlog::format_string_t<Args...> format, Args&&... args) {
+  long long suppressed = 0;
+  if (!error_line_allowed(&suppressed)) return;
+  if (suppressed > 0)
+    spdlog::warn(
+        "event=error_lines_suppressed lines={} detail=\"more than {} failed calls a second\"",
+        suppressed, kErrorLinesPerSecond);
+  spdlog::warn(format, std::forward<Args>(args)...);
+}
 
 /// A value for a key=value log line: quoted, with quotes, backslashes and control characters
 /// escaped, cut to a sane length.
@@ -144,10 +185,11 @@ grpc::Status handle(const char* method, const Caller& caller, std::string sessio
     if (status.ok()) {
       spdlog::debug("method={} session={} code=OK ms={:.3f} bytes={}", method, sid, ms, bytes);
     } else {
-      spdlog::warn("method={} session={} owner={} code={} ms={:.3f} peer={} error={}", method, sid,
-                   caller.owner.empty() ? std::string("-") : token(caller.owner),
-                   status_code_name(status.error_code()), ms, context ? token(context->peer()) : std::string("-"),
-                   quoted(status.error_message()));
+      warn_error("method={} session={} owner={} code={} ms={:.3f} peer={} error={}", method, sid,
+                 caller.owner.empty() ? std::string("-") : token(caller.owner),
+                 status_code_name(status.error_code()), ms,
+                 context ? token(context->peer()) : std::string("-"),
+                 quoted(status.error_message()));
     }
   } catch (...) {
     // Logging must never turn an answer into a crash.
@@ -282,9 +324,9 @@ void log_refusal(Metrics* metrics, const char* method, const std::string& sessio
                  const std::string& message) {
   try {
     if (metrics) metrics->record_call(method, status_code_name(code));
-    spdlog::warn("method={} session={} code={} peer={} error={}", method,
-                 session_id.empty() ? std::string("-") : token(session_id), status_code_name(code),
-                 token(context.peer()), quoted(message));
+    warn_error("method={} session={} code={} peer={} error={}", method,
+               session_id.empty() ? std::string("-") : token(session_id), status_code_name(code),
+               token(context.peer()), quoted(message));
   } catch (...) {
     // Neither counting nor logging may turn an answer into a crash.
   }
@@ -298,6 +340,10 @@ grpc::ServerUnaryReactor* AerodynamicsService::start(const char* method,
                                                      const grpc::ByteBuffer* request,
                                                      grpc::ByteBuffer* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  if (context->IsCancelled()) {  // reset before its request arrived (a rapid reset): nothing to do
+    reactor->Finish(grpc::Status::CANCELLED);
+    return reactor;
+  }
   auto call = std::make_shared<CallState<Request, Response>>();
   {
     auto* bytes = const_cast<grpc::ByteBuffer*>(request);  // ours until the call ends

@@ -4,8 +4,9 @@
   test_refused_messages.py --vortexd BIN [--big-mb 100] [--count 10]
 
 1. Bytes that are not the method's request, on each of the nine methods: INVALID_ARGUMENT
-   naming the request type (gRPC's own parsing would answer UNIMPLEMENTED), and the daemon
-   still serves a normal session afterwards.
+   naming the request type (gRPC's own parsing would answer UNIMPLEMENTED); a burst of 400 is
+   logged within the budget of 50 error lines a second, with one line counting the rest; and
+   the daemon still serves a normal session afterwards.
 2. Memory: --count requests of --big-mb MB (over the daemon's 64 MB --max-message-bytes:
    RESOURCE_EXHAUSTED from gRPC) and --count of 60 MB that do not parse (INVALID_ARGUMENT).
    Resident memory grows while they arrive (gRPC buffers them) and must be back within 32 MB of
@@ -62,6 +63,28 @@ def main():
                       f"{method}: {e.code().name} {e.details()!r}")
         print(f"unparsable requests: INVALID_ARGUMENT on all {len(METHODS)} methods, e.g. "
               f"'the request (4 bytes) is not a valid vortexd.v1.StepRequest'", flush=True)
+        # A burst of bad calls is logged within the daemon's budget of 50 error lines a second.
+        step = ch.unary_unary("/vortexd.v1.Aerodynamics/Step")
+        t0 = time.monotonic()
+        for _ in range(400):
+            try:
+                step(b"\xff", timeout=10)
+            except grpc.RpcError:
+                pass
+        burst = time.monotonic() - t0
+        time.sleep(1.1)
+        try:
+            step(b"\xff", timeout=10)  # the next second's first error reports the suppressed ones
+        except grpc.RpcError:
+            pass
+        with open(d.log_path, errors="replace") as f:
+            log = f.read()  # all of it (Daemon.log() is only the tail)
+        lines = log.count("code=INVALID_ARGUMENT")
+        limit = 50 * (int(burst) + 2) + len(METHODS)
+        print(f"error lines: {lines} for {401 + len(METHODS)} bad calls in {burst:.2f} s (at most 50 a second)",
+              flush=True)
+        check(lines <= limit, f"{lines} error lines logged for a burst of 400 bad calls (limit {limit})")
+        check("event=error_lines_suppressed" in log, "no line reports the suppressed error lines")
         stub = pb2_grpc.AerodynamicsStub(ch)
         sid = stub.CreateSession(lib.wing_request(pb2, "after"), timeout=30).session.session_id
         stub.Step(pb2.StepRequest(session_id=sid, dt=0.01), timeout=30)
