@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <stdexcept>
+#include <system_error>
 #include <utility>
 
 namespace vortexd::daemon {
@@ -39,6 +40,9 @@ std::optional<CallPool::Refusal> CallPool::submit(const std::string& key, const 
                      std::to_string(options_.max_waiting) +
                      " calls are waiting for them; retry later"};
     };
+    const auto no_thread = [] {
+      return Refusal{"the daemon cannot start a call thread (the system refused one); retry later"};
+    };
     const bool here = inline_ < options_.max_inline;
     if (key.empty()) {
       if (here) {
@@ -51,7 +55,7 @@ std::optional<CallPool::Refusal> CallPool::submit(const std::string& key, const 
         return std::nullopt;
       }
       if (queue_full) return full();
-      dispatch(Ready{std::move(job), {}}, lock);
+      if (!dispatch(Ready{std::move(job), {}}, lock)) return no_thread();
     } else {
       const auto found = keys_.find(key);
       if (found != keys_.end()) {
@@ -77,11 +81,15 @@ std::optional<CallPool::Refusal> CallPool::submit(const std::string& key, const 
           keys_.erase(it);
           return std::nullopt;
         }
-        dispatch(Ready{nullptr, key}, lock);  // what queued meanwhile goes to the workers
+        // What queued meanwhile goes to the workers (or, when no thread can start, runs here).
+        if (!dispatch(Ready{nullptr, key}, lock)) run_here(key, lock);
       } else {
         if (queue_full) return full();
         keys_[key].jobs.push_back(std::move(job));
-        dispatch(Ready{nullptr, key}, lock);
+        if (!dispatch(Ready{nullptr, key}, lock)) {
+          keys_.erase(key);
+          return no_thread();
+        }
       }
     }
     notify = update_saturation();
@@ -90,19 +98,46 @@ std::optional<CallPool::Refusal> CallPool::submit(const std::string& key, const 
   return std::nullopt;
 }
 
-void CallPool::dispatch(Ready ready, std::unique_lock<std::mutex>& /*lock*/) {
+bool CallPool::dispatch(Ready ready, std::unique_lock<std::mutex>& /*lock*/) {
   ready_.push_back(std::move(ready));
   if (ready_.size() <= static_cast<std::size_t>(idle_threads_)) {
     work_.notify_one();
-    return;
+    return true;
   }
-  if (threads_ >= options_.max_workers) return;  // waits for the next free worker
-  for (std::thread& t : finished_) t.join();     // they have left the lock for good
+  if (threads_ >= options_.max_workers) return true;  // waits for the next free worker
+  for (std::thread& t : finished_) t.join();          // they have left the lock for good
   finished_.clear();
   running_.emplace_back();
   const auto self = std::prev(running_.end());
-  *self = std::thread([this, self] { worker(self); });
+  try {
+    *self = std::thread([this, self] { worker(self); });
+  } catch (const std::system_error&) {
+    // The system refused a thread (TasksMax, memory): the live workers take the job later; with
+    // none, the caller takes it back.
+    running_.erase(self);
+    if (threads_ > 0) return true;
+    ready_.pop_back();
+    return false;
+  }
   ++threads_;
+  return true;
+}
+
+void CallPool::run_here(const std::string& key, std::unique_lock<std::mutex>& lock) {
+  while (true) {
+    const auto it = keys_.find(key);
+    std::function<void()> job = std::move(it->second.jobs.front());
+    lock.unlock();
+    job();
+    job = nullptr;
+    lock.lock();
+    const auto again = keys_.find(key);
+    again->second.jobs.pop_front();
+    if (again->second.jobs.empty()) {
+      keys_.erase(again);
+      return;
+    }
+  }
 }
 
 void CallPool::worker(std::list<std::thread>::iterator self) {

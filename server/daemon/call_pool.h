@@ -26,6 +26,9 @@
 //   (from the thread of the submit() or of the worker that changed it; it must not call back
 //   into the pool). The daemon turns it into health NOT_SERVING.
 // - A job must not throw (std::terminate otherwise); it runs with no lock of the pool held.
+// - When the system refuses a thread (TasksMax, memory), the live workers take the job later;
+//   with no worker alive, submit() refuses it ("cannot start a call thread"): never an
+//   exception, never the end of the process.
 // - The destructor waits for the running jobs and runs the waiting ones (the daemon destroys
 //   the pool after gRPC's shutdown, when no new job can come).
 // - Thread-safe.
@@ -85,8 +88,11 @@ class CallPool {
     std::string key;  ///< "" = no key
   };
   void worker(std::list<std::thread>::iterator self);
-  /// Queues a ready job for a worker; starts a thread when none is idle. Lock held.
-  void dispatch(Ready ready, std::unique_lock<std::mutex>& lock);
+  /// Queues a ready job for a worker; starts a thread when none is idle. Lock held. False (the
+  /// job not queued) only when no thread exists and the system refuses to start one.
+  bool dispatch(Ready ready, std::unique_lock<std::mutex>& lock);
+  /// Runs the jobs of `key` on this thread until none is left (no thread could take them).
+  void run_here(const std::string& key, std::unique_lock<std::mutex>& lock);
   /// Re-evaluates saturated_; returns the callback to call (outside the lock) on a change.
   std::function<void()> update_saturation();
 

@@ -21,6 +21,12 @@ using grpc::reflection::v1alpha::ServerReflectionResponse;
 constexpr int kNotFound = 5;         // grpc::StatusCode::NOT_FOUND
 constexpr int kInvalidArgument = 3;  // grpc::StatusCode::INVALID_ARGUMENT
 
+/// A client's name in a message, cut to a sane length (a request may be megabytes long).
+std::string shown(const std::string& name) {
+  constexpr std::size_t kMax = 256;
+  return name.size() <= kMax ? name : name.substr(0, kMax) + "...";
+}
+
 void error(ServerReflectionResponse* response, int code, std::string message) {
   response->mutable_error_response()->set_error_code(code);
   response->mutable_error_response()->set_error_message(std::move(message));
@@ -130,12 +136,14 @@ void ReflectionService::answer(const ServerReflectionRequest& request,
     case ServerReflectionRequest::kFileByFilename:
       if (const FileDescriptor* f = pool->FindFileByName(request.file_by_filename()))
         add_file(f, response, sent);
-      else error(response, kNotFound, "no file named '" + request.file_by_filename() + "'");
+      else error(response, kNotFound, "no file named '" + shown(request.file_by_filename()) + "'");
       return;
     case ServerReflectionRequest::kFileContainingSymbol:
       if (const FileDescriptor* f = file_of_symbol(request.file_containing_symbol()))
         add_file(f, response, sent);
-      else error(response, kNotFound, "no symbol named '" + request.file_containing_symbol() + "'");
+      else
+        error(response, kNotFound,
+              "no symbol named '" + shown(request.file_containing_symbol()) + "'");
       return;
     case ServerReflectionRequest::kFileContainingExtension: {
       const auto& x = request.file_containing_extension();
@@ -145,14 +153,14 @@ void ReflectionService::answer(const ServerReflectionRequest& request,
       else
         error(response, kNotFound,
               "no extension " + std::to_string(x.extension_number()) + " of '" +
-                  x.containing_type() + "'");
+                  shown(x.containing_type()) + "'");
       return;
     }
     case ServerReflectionRequest::kAllExtensionNumbersOfType: {
       const auto* type = pool->FindMessageTypeByName(request.all_extension_numbers_of_type());
       if (!type) {
         error(response, kNotFound,
-              "no message type named '" + request.all_extension_numbers_of_type() + "'");
+              "no message type named '" + shown(request.all_extension_numbers_of_type()) + "'");
         return;
       }
       std::vector<const google::protobuf::FieldDescriptor*> extensions;

@@ -35,12 +35,13 @@ using session::SessionError;
 constexpr std::size_t kMaxStatusMessage = 2048;
 
 // Whether a Step's call has been given up, asked at the step's cancel checks (about five per
-// step). The deadline is compared with the clock at every check. ServerContext::IsCancelled()
-// is asked at most once per kCancelPollInterval, counted from the call's arrival: in the sync
-// server it polls the call's completion queue (about 30 us, a lock and a wake-up), which at five
-// checks was 7% of a kite step's daemon time (and still 3% at one per millisecond). A client's
-// cancel without a deadline is then seen within that interval: a step shorter than it (the
-// kite's take 1-2 ms) runs to its end, as one cancelled just after its last check always did.
+// step). The deadline is compared with the clock at every check. ServerContextBase::IsCancelled()
+// is asked at most once per kCancelPollInterval, counted from the call's arrival. In gRPC's sync
+// server (the service's API before 05167a7) it polled the call's completion queue, about 30 us,
+// 7% of a kite step's daemon time; in the callback API it is a lock and a flag, and the interval
+// only bounds how often it is asked. A client's cancel without a deadline is then seen within
+// that interval: a step shorter than it (the kite's take 1-2 ms) runs to its end, as one cancelled
+// just after its last check always did.
 constexpr std::chrono::microseconds kCancelPollInterval{5000};
 
 class CancelPoll {

@@ -450,7 +450,7 @@ def main():
     if a.json:
         with open(a.json, "w") as f:
             json.dump(results, f, indent=1)
-    print("PASS")
+    print("REPORTED (--report-only: nothing was checked)" if a.report_only else "PASS")
 
 
 if __name__ == "__main__":

@@ -2,6 +2,10 @@
 // saturation, and the destructor running what waits.
 #include "call_pool.h"
 
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -116,6 +120,38 @@ TEST(CallPool, LimitsRefuseWithTheirMessage) {
   ASSERT_GE(saturations.size(), 2U);
   EXPECT_TRUE(saturations.front());
   EXPECT_FALSE(saturations.back());
+}
+
+// The system refuses threads: run as 'nobody' with RLIMIT_NPROC 1 in a child process (root is
+// exempt from the limit, and only root may switch users). The pool refuses the job it cannot
+// start a thread for, with its message, and the process goes on.
+TEST(CallPool, AThreadTheSystemRefusesIsARefusalNotTheEndOfTheProcess) {
+  if (geteuid() != 0) GTEST_SKIP() << "needs root (to become nobody with a process limit)";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const rlimit one{1, 1};
+    if (setgid(65534) != 0 || setuid(65534) != 0 || setrlimit(RLIMIT_NPROC, &one) != 0)
+      std::_Exit(3);
+    int code = 0;
+    {
+      CallPool pool({4, 4, 4, 0});
+      bool ran = false;
+      const auto refused = pool.submit("k", "session 'k'", [&] { ran = true; });
+      if (!refused || refused->message.find("cannot start a call thread") == std::string::npos)
+        code = 1;
+      if (ran) code = 2;
+      bool inline_ran = false;  // a job on the caller's thread needs no new thread
+      CallPool here({4, 4, 4, 1});
+      if (here.submit("k", "session 'k'", [&] { inline_ran = true; }) || !inline_ran) code = 4;
+    }
+    std::_Exit(code);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "the child died (signal " << WTERMSIG(status) << ")";
+  EXPECT_EQ(WEXITSTATUS(status), 0)
+      << "1: no refusal or the wrong message; 2: the job ran; 3: setup; 4: inline";
 }
 
 TEST(CallPool, RefusesInvalidLimits) {
