@@ -85,7 +85,7 @@ struct Config {
   // Wing.
   double span = 6.0;
   double root_chord = 1.0;
-  double tip_chord = 1.0;
+  std::optional<double> tip_chord;  ///< unset = the root chord
   int chordwise = 32;
   int spanwise = 40;
   std::string spacing = "auto";
@@ -208,10 +208,12 @@ const char* kFooter = R"(Frames and conventions
   lift axis made normal to it (lift), y_a = z_a x x_a (side force). Forces are divided by
   q S_ref, Cl and Cn by q S_ref b_ref, Cm by q S_ref c_ref, with q = rho V^2 / 2.
   CL, CD, CY, Cl, Cm, Cn come from the integrated panel pressures (no viscous drag);
-  CDi_trefftz is the induced drag from the Trefftz plane (0 for a non-lifting body).
+  CDi_trefftz and CL_trefftz are the induced drag and the lift from the Trefftz plane (0 for a
+  non-lifting body): span efficiency CL_trefftz^2 / (pi AR CDi_trefftz) compares one integral
+  with itself.
 
 Output
-  stdout: CSV, header "alpha_deg,CL,CD,CY,Cl,Cm,Cn,CDi_trefftz", one row per angle.
+  stdout: CSV, header "alpha_deg,CL,CD,CY,Cl,Cm,Cn,CDi_trefftz,CL_trefftz", one row per angle.
   stderr: a setup line, then one progress line per angle (panels, iterations, residual,
   seconds), warnings and errors ("vortexd-solve: error: ...").
   --vtk DIR: DIR/<name>_alpha<A>.vtk (body panels, world frame, cell fields Cp, velocity [m/s],
@@ -261,7 +263,7 @@ void make_wing(const Config& c, Setup& s) {
     throw UsageError("--spanwise = " + std::to_string(c.spanwise) + ": must be >= 1");
   require_positive(c.span, "--span");
   require_positive(c.root_chord, "--root-chord");
-  require_positive(c.tip_chord, "--tip-chord");
+  if (c.tip_chord) require_positive(*c.tip_chord, "--tip-chord");
   require_finite(c.twist_root, "--twist-root");
   require_finite(c.twist_tip, "--twist-tip");
   if (!(std::abs(c.sweep) < 90.0)) throw UsageError("--sweep = " + num(c.sweep) + ": must be in (-90, 90)");
@@ -282,7 +284,7 @@ void make_wing(const Config& c, Setup& s) {
                                          : vp::SpanSpacing::kAuto;
   spec.planform = c.planform == "elliptic" ? vp::Planform::kElliptic : vp::Planform::kLinearTaper;
   spec.root_chord = c.root_chord;
-  spec.tip_chord = c.tip_chord;
+  spec.tip_chord = c.tip_chord.value_or(c.root_chord);
   spec.alignment = c.alignment == "quarter-chord"   ? vp::ChordAlignment::kQuarterChord
                    : c.alignment == "trailing-edge" ? vp::ChordAlignment::kTrailingEdge
                                                     : vp::ChordAlignment::kLeadingEdge;
@@ -499,7 +501,7 @@ int run(const Setup& setup) {
                                (ec ? ": " + ec.message() : std::string()));
   }
 
-  std::printf("alpha_deg,CL,CD,CY,Cl,Cm,Cn,CDi_trefftz\n");
+  std::printf("alpha_deg,CL,CD,CY,Cl,Cm,Cn,CDi_trefftz,CL_trefftz\n");
   std::fflush(stdout);
   const double b = setup.beta * kDeg;
   for (const double alpha : setup.alphas) {
@@ -508,8 +510,9 @@ int run(const Setup& setup) {
     state.wind = setup.speed * Vector3(std::cos(a) * std::cos(b), -std::sin(b), std::sin(a) * std::cos(b));
     const vp::SolveSummary summary = solver.solve_steady(workspace, state);
     const vp::BodyLoads loads = vp::compute_loads(*model, state, setup.options.density).at(0);
-    std::printf("%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", alpha, loads.CL(), loads.CD(), loads.CY(),
-                loads.Cl(), loads.Cm(), loads.Cn(), loads.CDi_trefftz);
+    std::printf("%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", alpha, loads.CL(), loads.CD(),
+                loads.CY(), loads.Cl(), loads.Cm(), loads.Cn(), loads.CDi_trefftz,
+                loads.CL_trefftz);
     std::fflush(stdout);
 
     if (!vtk_dir.empty()) {
@@ -563,7 +566,9 @@ void add_wing_flags(CLI::App& app, Config& c, Flags& f) {
                ->capture_default_str());
   wing_opt(app.add_option("--root-chord", c.root_chord, "Root chord (centre chord for elliptic), m")->type_name("M")
                ->capture_default_str());
-  wing_opt(app.add_option("--tip-chord", c.tip_chord, "Tip chord (taper planform), m")->type_name("M")->capture_default_str());
+  wing_opt(app.add_option("--tip-chord", c.tip_chord,
+                          "Tip chord (taper planform), m; default: the root chord")
+               ->type_name("M"));
   wing_opt(app.add_option("--chordwise", c.chordwise, "Panels around the airfoil section (even, >= 8)")->type_name("N")
                ->capture_default_str());
   wing_opt(app.add_option("--spanwise", c.spanwise, "Panels along the span (>= 1)")->type_name("N")->capture_default_str());

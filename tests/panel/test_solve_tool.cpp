@@ -22,7 +22,7 @@ namespace {
 
 const std::string kTool = VORTEXD_BIN_DIR "/vortexd-solve";
 const std::string kClarkY = VORTEXD_SOURCE_DIR "/server/panel/data/clark-y.dat";
-const std::string kHeader = "alpha_deg,CL,CD,CY,Cl,Cm,Cn,CDi_trefftz";
+const std::string kHeader = "alpha_deg,CL,CD,CY,Cl,Cm,Cn,CDi_trefftz,CL_trefftz";
 const std::string kSmallWing = "--chordwise 16 --spanwise 10";
 
 struct ToolRun {
@@ -31,7 +31,7 @@ struct ToolRun {
 };
 
 struct Row {
-  double alpha, CL, CD, CY, Cl, Cm, Cn, CDi;
+  double alpha, CL, CD, CY, Cl, Cm, Cn, CDi, CLt;
 };
 
 std::string slurp(const fs::path& path) {
@@ -75,7 +75,7 @@ class SolveTool : public ::testing::Test {
     return r;
   }
 
-  /// Parses the CSV on stdout; checks the header and that every row has 8 finite numbers.
+  /// Parses the CSV on stdout; checks the header and that every row has 9 finite numbers.
   static std::vector<Row> parse_csv(const ToolRun& r) {
     std::vector<Row> rows;
     const auto lines = lines_of(r.out);
@@ -92,9 +92,9 @@ class SolveTool : public ::testing::Test {
         EXPECT_TRUE(std::isfinite(x)) << lines[i];
         v.push_back(x);
       }
-      EXPECT_EQ(v.size(), 8u) << lines[i];
-      if (v.size() != 8) continue;
-      rows.push_back({v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]});
+      EXPECT_EQ(v.size(), 9u) << lines[i];
+      if (v.size() != 9) continue;
+      rows.push_back({v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]});
     }
     return rows;
   }
@@ -167,6 +167,10 @@ TEST_F(SolveTool, SmallWingSweepGivesACleanCsvWithLiftGrowingFromZero) {
   // Induced drag positive and growing with lift; symmetric flow gives no lateral coefficients.
   EXPECT_GT(rows[2].CDi, rows[1].CDi);
   EXPECT_GT(rows[1].CDi, 0.0);
+  // The Trefftz plane's lift: none at zero incidence, and within 5% of the pressure integral
+  // on this coarse wing (their convergence is issue 16's).
+  EXPECT_LT(std::abs(rows[0].CLt), 1e-9);
+  EXPECT_NEAR(rows[2].CLt, rows[2].CL, 0.05 * rows[2].CL);
   for (const Row& row : rows) {
     EXPECT_LT(std::abs(row.CY), 1e-9);
     EXPECT_LT(std::abs(row.Cl), 1e-9);
@@ -177,6 +181,19 @@ TEST_F(SolveTool, SmallWingSweepGivesACleanCsvWithLiftGrowingFromZero) {
   for (const auto& line : lines_of(r.err))
     if (line.find("alpha = ") != std::string::npos && line.find("panels") != std::string::npos) ++progress;
   EXPECT_EQ(progress, 3) << r.err;
+}
+
+// --tip-chord defaults to the root chord: --root-chord alone builds a rectangular wing (it
+// silently built a tapered one with a 1 m tip), the same bits as both chords given.
+TEST_F(SolveTool, TheTipChordDefaultsToTheRootChord) {
+  const ToolRun alone = run(kSmallWing + " --root-chord 0.5 --alpha 4");
+  const ToolRun both = run(kSmallWing + " --root-chord 0.5 --tip-chord 0.5 --alpha 4");
+  const ToolRun tapered = run(kSmallWing + " --root-chord 0.5 --tip-chord 1 --alpha 4");
+  ASSERT_EQ(alone.status, 0) << alone.err;
+  ASSERT_EQ(both.status, 0) << both.err;
+  ASSERT_EQ(tapered.status, 0) << tapered.err;
+  EXPECT_EQ(alone.out, both.out);
+  EXPECT_NE(alone.out, tapered.out);
 }
 
 TEST_F(SolveTool, SweepMatchesIndependentSingleAngleRunsAndTheDirectSolver) {
