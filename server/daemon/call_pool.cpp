@@ -194,9 +194,18 @@ std::function<void()> CallPool::update_saturation() {
   if (!on_saturation_) return nullptr;
   // Called outside mutex_, so two changes may race: each tells the state as it is when it runs,
   // one at a time, and the last one tells the last state.
-  return [this, callback = on_saturation_] {
+  // The callback is read when the notice runs, so that one removed by on_saturation() is never
+  // called afterwards.
+  return [this] {
     const std::lock_guard order(notify_mutex_);
-    callback(saturated());
+    std::function<void(bool)> callback;
+    bool now = false;
+    {
+      const std::lock_guard lock(mutex_);
+      callback = on_saturation_;
+      now = saturated_;
+    }
+    if (callback) callback(now);
   };
 }
 
@@ -206,6 +215,7 @@ bool CallPool::saturated() const {
 }
 
 void CallPool::on_saturation(std::function<void(bool)> callback) {
+  const std::lock_guard order(notify_mutex_);  // waits for a notice that is running
   const std::lock_guard lock(mutex_);
   on_saturation_ = std::move(callback);
 }

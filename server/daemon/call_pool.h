@@ -24,7 +24,9 @@
 // - saturated(): true while jobs wait for a worker with every worker running a job and the waiting
 //   queue more than half full; the callback given to on_saturation() is called on each change
 //   (from the thread of the submit() or of the worker that changed it; it must not call back
-//   into the pool). The daemon turns it into health NOT_SERVING.
+//   into the pool). The daemon turns it into health NOT_SERVING. Once on_saturation() returns,
+//   the callback it replaced is never called again (on_saturation(nullptr) before the things
+//   the callback uses are destroyed).
 // - A job must not throw (std::terminate otherwise); it runs with no lock of the pool held.
 // - When the system refuses a thread (TasksMax, memory), the live workers take the job later;
 //   with no worker alive, submit() refuses it ("cannot start a call thread"): never an

@@ -128,6 +128,9 @@ struct Daemon::Impl {
 };
 
 Daemon::Impl::~Impl() {
+  // The pool outlives the server and health_mutex (members go in reverse order): its
+  // saturation notices must stop first.
+  if (service) service->calls().on_saturation(nullptr);
   if (server) {
     // Not drained: no grace (Shutdown() after a drain returns at once).
     server->Shutdown(std::chrono::system_clock::now());
