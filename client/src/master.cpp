@@ -111,7 +111,7 @@ StepRecord Master::advance_to(double t_limit) {
     step_all(h);
     const bool forced = opt_.force_reject && opt_.force_reject(int(stats_.accepted), attempt);
     const bool linear = !opt_.adaptive || linear_enough(y0, dy0, h);
-    if (!forced && (linear || h <= opt_.h0)) {
+    if (!forced && (linear || h <= opt_.h0 * (1.0 + 1e-9))) {
       forced_at_h0 = !linear;
       break;
     }
@@ -120,7 +120,10 @@ StepRecord Master::advance_to(double t_limit) {
     ++stats_.rejected;
     if (!forced) { // halve
       h = h_ = std::max(h / 2.0, opt_.h0);
-      lands = false;
+      // A halving held at h0 lands when the rest is within rounding of h0: a landing step just
+      // above h0 otherwise left a step of ~1e-16 s (the loads of which are noise over dt).
+      lands = remaining <= h * (1.0 + 1e-9);
+      if (lands) h = remaining;
       since_change_ = 0;
     }
   }

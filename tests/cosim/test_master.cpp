@@ -239,6 +239,36 @@ TEST(Master, OptionsValidation) {
   EXPECT_THROW(Master({nullptr}, MasterOptions{}), std::invalid_argument);
 }
 
+// y' is reported as 1 but every step moves y by 2 h: no step is ever linear enough.
+class NeverLinear : public Simulator {
+public:
+  void save() override { saved_ = y_; }
+  void restore() override { y_ = saved_; }
+  void step(double, double h) override { y_ += 2.0 * h; }
+  Eigen::VectorXd state() const override { return Eigen::VectorXd::Constant(1, y_); }
+  Eigen::VectorXd derivative() const override { return Eigen::VectorXd::Constant(1, 1.0); }
+
+private:
+  double y_ = 0.0, saved_ = 0.0;
+};
+
+// A landing step a rounding above h0, rejected and halved, lands at h0 instead of leaving a
+// step of 1e-13 s (the Python master's cosim_spring took a step of 6.7e-16 s this way).
+TEST(Master, HalvingHeldAtH0LandsWithoutASliverStep) {
+  NeverLinear sim;
+  MasterOptions opt;
+  opt.h0 = 1e-3;
+  opt.h1 = 4e-3;
+  Master master({&sim}, opt);
+  const double t_end = 1e-3 * (1.0 + 1e-10);
+  std::vector<StepRecord> recs;
+  master.run_until(t_end, [&](const StepRecord& r) { recs.push_back(r); });
+  EXPECT_EQ(master.time(), t_end);
+  ASSERT_EQ(recs.size(), 1u);
+  EXPECT_EQ(recs[0].h, t_end);
+  EXPECT_EQ(master.stats().forced_at_h0, 1);
+}
+
 TEST(Master, RunUntilLandsExactly) {
   Oscillator osc(2.0);
   Master master({&osc});

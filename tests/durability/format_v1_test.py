@@ -2,10 +2,11 @@
 """Old store format: a data directory written by a daemon of record format version 1 (commit
 913e15e, before the deformation rates; tests/durability/make_v1_fixture.py made it) is recovered
 by this daemon, and its session continues as a fresh session that replays the fixture's calls in
-the same daemon: the loads of the next step agree to a relative 1e-7 (the old build's state and
-this build's replay differ by what the engine changed since: the frozen wake's multipole tree,
-server/panel/src/doublet_tree.h, moves them by 3e-9; a misread record by far more), the info
-exactly. The in-process test Durability.FormatVersion1StoreContinuesAsAFreshReplay compares every
+the same daemon: the info exactly, and the loads of the next step to a relative 1e-2. The old
+build's state and this build's replay differ by what the engine changed since: the shedding of
+the wake (the Kutta row keeps its length, server/panel/include/vortexd/panel/wake.h) moves the
+next step's force by 0.4%; a misread record moves it by far more. The checkpoint's step is
+compared bit for bit. The in-process test Durability.FormatVersion1StoreContinuesAsAFreshReplay compares every
 panel field and the wake as well.
 
 The fixture (data/v1/sessions.db): one steered wing, wind (10, 0, 1) m/s, steps k = 0..3 of
@@ -33,6 +34,10 @@ DT = 0.05
 def force(response):
     f = response.loads[0].force
     return [f.x, f.y, f.z]
+
+
+# How far this engine's shedding (wake.h) moves the replay from the stored state's continuation.
+SHEDDING = 1e-2
 
 
 def close(a, b, fraction=1e-7):
@@ -94,7 +99,9 @@ def main():
         want = stub.Step(pb.StepRequest(session_id=fresh, dt=DT, step_index=4), timeout=60)
         check(r.step_index == 5, f"step index 5 after the step, got {r.step_index}")
         got = force(r)
-        check(close(got, force(want)),
+        # The stored wake was shed by the old engine, the replay's by this one (the Kutta row
+        # now keeps its length, wake.h): the next step's force differs by 0.4%; 1% allowed.
+        check(close(got, force(want), SHEDDING),
               f"the recovered session continues as the replay: {got} vs {force(want)}")
         # The old checkpoint restores, and the same step again gives the same answer.
         stub.RestoreState(pb.RestoreStateRequest(session_id=SESSION, checkpoint_id="cp-1"), timeout=30)
@@ -109,7 +116,7 @@ def main():
         sup.stop()
         exact = got == force(want)
         print("format_v1_test: version-1 store recovered and continued as this build's replay ("
-              + ("bit for bit" if exact else "to 1e-7") + "); OK")
+              + ("bit for bit" if exact else "to 1e-2") + "); OK")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

@@ -167,7 +167,7 @@ TEST_F(KiteCosim, ParkedKiteMatchesTheForceBalance) {
 }
 
 // u -> -u gives the mirror image (y -> -y, yaw -> -yaw), step for step (README: over 3 s,
-// positions and yaw to 2e-7 of the final excursion, the kite tension to 4e-6). The two runs
+// positions and yaw to 1e-6 of the final excursion, the kite tension to 2e-6). The two runs
 // differ by rounding only: the mesh is mirror symmetric, the sums are not taken in mirror
 // order.
 TEST_F(KiteCosim, OppositeSteeringMirrorsTheTrajectory) {
@@ -192,9 +192,11 @@ TEST_F(KiteCosim, OppositeSteeringMirrorsTheTrajectory) {
   std::printf("mirror: end y %.6f / %.6f m, yaw %.6f / %.6f rad, %zu steps; largest deviation: "
               "position %.2e |y|, yaw %.2e |yaw|, tension %.2e\n",
               sa.position.y(), sb.position.y(), sa.yaw, sb.yaw, a.size(), position, yaw, tension);
-  // Measured: 1.9e-7, 2.1e-7, 3.7e-6.
-  EXPECT_LT(position, 3e-7);
-  EXPECT_LT(yaw, 3e-7);
+  // Measured: 9.8e-7, 7.8e-7, 1.6e-6 (1.9e-7, 2.1e-7, 3.7e-6 before the wake's joins behind the
+  // young rows, wake.h: their dphi/dt correction is one more iterative solve per step, converged
+  // to the solver's tolerance, not to rounding).
+  EXPECT_LT(position, 2e-6);
+  EXPECT_LT(yaw, 2e-6);
   EXPECT_LT(tension, 5e-6);
 }
 

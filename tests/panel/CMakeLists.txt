@@ -22,6 +22,7 @@ set(VORTEXD_PANEL_TESTS
   test_influence_batch
   test_doublet_tree
   test_converged_loads
+  test_shedding
 )
 # Tests of the engine's internal phases include its internal headers.
 set(VORTEXD_PANEL_INTERNAL_TESTS test_phases test_influence_batch test_doublet_tree)

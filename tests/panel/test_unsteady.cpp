@@ -147,7 +147,9 @@ TEST(Unsteady, TinyStepsDoNotDegenerateTheWake) {
   for (int k = 0; k < 20; ++k) solver.step(ws, s, 0.01);
   const int rows = s.wakes[0].rows();
   for (int k = 0; k < 300; ++k) solver.step(ws, s, 1e-6);
-  EXPECT_EQ(s.wakes[0].rows(), rows);  // 9 mm travelled: nothing shed
+  // 9 mm travelled in 300 steps: each step sheds a 30 um row, and the joins behind the young
+  // rows keep the count within kYoungWakeRows + 1 of where it was.
+  EXPECT_LE(s.wakes[0].rows(), rows + kYoungWakeRows + 1);
   EXPECT_TRUE(all_finite(s));
   const double cl = compute_loads(solver.model(), s, options.density)[0].CL();
   solver.step(ws, s, 0.01);
@@ -236,11 +238,11 @@ TEST(Unsteady, HugeStepIsRefusedBeforeTheWakeRowCountOverflows) {
     EXPECT_EQ(s.doublet, before.doublet);
     EXPECT_EQ(s.wakes[0].nodes, before.wakes[0].nodes);
   }
-  // The guard itself: a Kutta row of 1e12 row lengths is refused by cut_kutta_row, unchanged.
+  // The guard itself: a Kutta row of 1e12 row lengths is refused by shed_kutta_row, unchanged.
   WakeState w = s.wakes[0];
   for (int k = 0; k < w.slots; ++k) w.node(1, k) = w.node(0, k) + Vector3(1e11, 0, 0);
   const WakeState w0 = w;
-  EXPECT_THROW(cut_kutta_row(w, solver.model().wakes()[0], 0.1), std::invalid_argument);
+  EXPECT_THROW(shed_kutta_row(w, solver.model().wakes()[0], 0.1), std::invalid_argument);
   EXPECT_EQ(w.nodes, w0.nodes);
   EXPECT_EQ(w.strength, w0.strength);
   // A large but legitimate step (about 100 rows) is still taken.

@@ -185,7 +185,7 @@ class Master:
                 s.step(self._t, h)
             forced = bool(opt.force_reject and opt.force_reject(self.stats.accepted, attempt))
             linear = (not opt.adaptive) or self._linear_enough(y0, dy0, h)
-            if not forced and (linear or h <= opt.h0):
+            if not forced and (linear or h <= opt.h0 * (1.0 + 1e-9)):
                 forced_at_h0 = not linear
                 break
             for s in self.sims:
@@ -194,7 +194,11 @@ class Master:
             self.stats.rejected += 1
             if not forced:  # halve
                 h = self._h = max(h / 2.0, opt.h0)
-                lands = False
+                # Held at h0, a halving lands when the rest is within rounding of h0 (it left a
+                # step of ~1e-16 s, whose loads are noise over dt).
+                lands = remaining <= h * (1.0 + 1e-9)
+                if lands:
+                    h = remaining
                 self._since_change = 0
             attempt += 1
         self._t = t_limit if lands else self._t + h

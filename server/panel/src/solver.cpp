@@ -271,7 +271,7 @@ void shed_wakes(const Context& ctx, State& next, double dt, WakeChange* change) 
       bad("dt = " + num(dt) + ": the wake of body '" + ctx.model.bodies()[topos[w].body].name +
           "' would shed " + num(rows) + " rows of " + num(row) + " m in one step, more than " +
           num(kMaxKuttaCutRows) + ": take smaller steps");
-    cut_kutta_row(ws, topos[w], row);
+    shed_kutta_row(ws, topos[w], row, change);
     merge_far_wake(ws, topos[w], ctx.options.wake.max_rows, change);
   }
 }

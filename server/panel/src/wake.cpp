@@ -71,33 +71,80 @@ void unfreeze_steady_wake(WakeState& wake, const WakeTopology& topo, double row_
 }
 
 double kutta_cut_rows(const WakeState& wake, double row_length) {
-  return std::floor(kutta_row_length(wake) / row_length);
+  return std::floor((kutta_row_length(wake) - row_length) / row_length);
 }
 
-int cut_kutta_row(WakeState& wake, const WakeTopology& topo, double row_length) {
+namespace {
+
+double row_length_at(const WakeState& wake, int row) {
+  double sum = 0.0;
+  for (int k = 0; k < wake.slots; ++k) sum += (wake.node(row + 1, k) - wake.node(row, k)).norm();
+  return sum / wake.slots;
+}
+
+}  // namespace
+
+void merge_wake_rows(WakeState& wake, const WakeTopology& topo, int row, WakeChange* change) {
+  const int S = wake.slots;
+  const int nseg = static_cast<int>(topo.segment_slots.size());
+  for (int s = 0; s < nseg; ++s) {
+    const auto c1 = wake_panel_corners(wake, topo, row, s);
+    const auto c2 = wake_panel_corners(wake, topo, row + 1, s);
+    const PanelData p1 = make_panel(c1, 4), p2 = make_panel(c2, 4);
+    double& m1 = wake.strength[static_cast<std::size_t>(row) * nseg + s];
+    const double m2 = wake.strength[static_cast<std::size_t>(row + 1) * nseg + s];
+    const double area = p1.area + p2.area;
+    const double m = area > 0 ? (m1 * p1.area + m2 * p2.area) / area : 0.5 * (m1 + m2);
+    if (change) {
+      change->removed.push_back(p1);
+      change->removed_strength.push_back(m1);
+      change->removed.push_back(p2);
+      change->removed_strength.push_back(m2);
+      change->added.push_back(make_panel({c1[0], c1[1], c2[2], c2[3]}, 4));
+      change->added_strength.push_back(m);
+    }
+    m1 = m;
+  }
+  wake.strength.erase(wake.strength.begin() + static_cast<std::ptrdiff_t>(row + 1) * nseg,
+                      wake.strength.begin() + static_cast<std::ptrdiff_t>(row + 2) * nseg);
+  wake.nodes.erase(wake.nodes.begin() + static_cast<std::ptrdiff_t>(row + 1) * S,
+                   wake.nodes.begin() + static_cast<std::ptrdiff_t>(row + 2) * S);
+}
+
+int shed_kutta_row(WakeState& wake, const WakeTopology& topo, double row_length,
+                   WakeChange* change) {
   const double length = kutta_row_length(wake);
-  if (length < 2.0 * row_length) return 0;
-  const double rows = std::floor(length / row_length);
+  if (!(length > row_length)) return 0;
+  const double rows = std::floor((length - row_length) / row_length);
   if (!(rows <= kMaxKuttaCutRows)) {  // also NaN / inf; checked before the cast to int
-    throw std::invalid_argument("cut_kutta_row: the Kutta row (" + format_number(length) +
-                                " m) would be cut into " + format_number(rows) + " rows of " +
+    throw std::invalid_argument("shed_kutta_row: the Kutta row (" + format_number(length) +
+                                " m) would shed " + format_number(rows) + " rows of " +
                                 format_number(row_length) + " m, more than " +
                                 format_number(kMaxKuttaCutRows));
   }
-  const int m = static_cast<int>(rows);
   const int S = wake.slots;
   const std::size_t nseg = topo.segment_slots.size();
+  // The sliver beyond row_length becomes max(m, 1) rows of the last Kutta strength.
+  const int added = std::max(static_cast<int>(rows), 1);
+  const double f = row_length / length;
   std::vector<Vector3> inserted;
-  inserted.reserve(static_cast<std::size_t>(m - 1) * S);
-  for (int j = 1; j < m; ++j) {
-    const double f = static_cast<double>(j) / m;
+  inserted.reserve(static_cast<std::size_t>(added) * S);
+  for (int j = 0; j < added; ++j) {
+    const double g = f + (1.0 - f) * static_cast<double>(j) / added;
     for (int k = 0; k < S; ++k)
-      inserted.push_back(wake.node(0, k) + f * (wake.node(1, k) - wake.node(0, k)));
+      inserted.push_back(wake.node(0, k) + g * (wake.node(1, k) - wake.node(0, k)));
   }
   wake.nodes.insert(wake.nodes.begin() + S, inserted.begin(), inserted.end());
   const std::vector<double> kutta(wake.strength.begin(), wake.strength.begin() + nseg);
-  for (int j = 1; j < m; ++j) wake.strength.insert(wake.strength.begin() + nseg, kutta.begin(), kutta.end());
-  return m - 1;
+  for (int j = 0; j < added; ++j)
+    wake.strength.insert(wake.strength.begin() + nseg, kutta.begin(), kutta.end());
+  // Behind the young rows, the first two short rows join while together at most row_length.
+  const int r = kYoungWakeRows + 1;
+  if (wake.rows() > r + 1) {
+    const double a = row_length_at(wake, r), b = row_length_at(wake, r + 1);
+    if (a + b <= row_length * (1.0 + 1e-9)) merge_wake_rows(wake, topo, r, change);
+  }
+  return added;
 }
 
 void merge_far_wake(WakeState& wake, const WakeTopology& topo, int max_rows, WakeChange* change) {

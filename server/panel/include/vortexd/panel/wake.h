@@ -6,11 +6,15 @@
 // - Panel (r, s) has corners node(r, b), node(r, a), node(r + 1, a), node(r + 1, b) for
 //   segment s = (a, b): it continues the upper surface, so its normal points to the suction
 //   side, and its doublet strength equals the circulation of that strip at the time it was shed.
-// - Shedding is governed by distance, not by step count: the Kutta row (row 0) stretches with
-//   the flow; once its mean length reaches 2 * row_length it is cut into m = floor(len /
-//   row_length) equal rows, the downstream m - 1 of which are frozen with the Kutta strength of
-//   the last solve. Cutting a straight panel into pieces of equal strength leaves the induced
-//   field unchanged, so shedding is continuous in time for any step size.
+// - Shedding is governed by distance, not by step count, and the Kutta row (row 0) always
+//   spans row_length from the trailing edge once the wake is that long. Each step the flow
+//   stretches it; the part beyond row_length (the sliver, U dt long) is cut off with the Kutta
+//   strength of the last solve. While row 1 is shorter than row_length it is open and takes the
+//   sliver in (strength averaged by area); otherwise the sliver becomes a new row (m =
+//   floor(sliver / row_length) rows if it is longer than one). The Kutta row's length, and
+//   with it the lag of the wake behind the trailing edge, is thus the same at every step for
+//   any step size: a Kutta row stretching from row_length to 2 * row_length between cuts
+//   modulated the loads with the period of the cuts (a sawtooth in CL(t)).
 // - Far wake: beyond max_rows the two oldest rows merge into one (the shared node row is
 //   dropped; strength area-weighted, which keeps the sheet's total dipole moment).
 #pragma once
@@ -44,21 +48,6 @@ void make_steady_wake(WakeState& wake, const WakeTopology& topo, const std::vect
 void unfreeze_steady_wake(WakeState& wake, const WakeTopology& topo, double row_length,
                           int max_rows);
 
-/// Most rows one cut of the Kutta row may make (kutta_row_length / row_length). A legitimate
-/// step sheds a few rows (Solver::step refuses a dt above Solver::max_step, a kinematic travel
-/// of kMaxStepTravelRows = 10000 rows); 100000 rows would already mean millions of wake nodes
-/// and merged panels in one step.
-inline constexpr double kMaxKuttaCutRows = 100000;
-
-/// Number of rows floor(kutta_row_length / row_length) the Kutta row would be cut into, as a
-/// double (no cast: it may be huge, infinite or NaN for an absurd step).
-double kutta_cut_rows(const WakeState& wake, double row_length);
-
-/// Cuts the Kutta row when it is at least twice row_length; returns the number of rows added.
-/// Throws std::invalid_argument (wake unchanged) if it would make more than kMaxKuttaCutRows
-/// rows or the count is not finite.
-int cut_kutta_row(WakeState& wake, const WakeTopology& topo, double row_length);
-
 /// What a remeshing removed and added, for the dphi/dt correction of the solver.
 struct WakeChange {
   std::vector<PanelData> removed;
@@ -67,6 +56,31 @@ struct WakeChange {
   std::vector<double> added_strength;
   bool empty() const { return removed.empty() && added.empty(); }
 };
+
+/// Most rows one step may shed (the sliver / row_length). A legitimate step sheds a few rows
+/// (Solver::step refuses a dt above Solver::max_step, a kinematic travel of kMaxStepTravelRows =
+/// 10000 rows); 100000 rows would already mean millions of wake nodes and merged panels in one
+/// step.
+inline constexpr double kMaxKuttaCutRows = 100000;
+
+/// Number of rows floor((kutta_row_length - row_length) / row_length) one shedding would make,
+/// as a double (no cast: it may be huge, infinite or NaN for an absurd step).
+double kutta_cut_rows(const WakeState& wake, double row_length);
+
+/// Sheds the part of the Kutta row beyond row_length (see the contract above); returns the
+/// number of rows added (0 when the sliver joined the open row 1 or the Kutta row is not yet
+/// row_length long). Throws std::invalid_argument (wake unchanged) if it would make more than
+/// kMaxKuttaCutRows rows or the count is not finite. The merge into the open row is a remeshing,
+/// not flow: what it removed and added goes to *change (if not null) for the dphi/dt correction.
+int shed_kutta_row(WakeState& wake, const WakeTopology& topo, double row_length,
+                   WakeChange* change = nullptr);
+
+/// Rows of one step each kept behind the Kutta row before shed rows are joined.
+inline constexpr int kYoungWakeRows = 4;
+
+/// Joins rows row and row + 1 into one (strength area-weighted; node row row + 1 goes) and
+/// appends what changed to *change.
+void merge_wake_rows(WakeState& wake, const WakeTopology& topo, int row, WakeChange* change);
 
 /// Merges the two oldest rows while rows > max_rows (>= 2). Appends what changed to *change.
 void merge_far_wake(WakeState& wake, const WakeTopology& topo, int max_rows, WakeChange* change);
