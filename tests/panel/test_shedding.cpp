@@ -23,11 +23,11 @@ namespace {
 constexpr double kSpeed = 10.0;  // m/s; the wing's chord is 1 m, so U t / c = 10 t
 constexpr double kAlpha = 4.0 * kDeg;
 
-Solver impulsive_solver() {
+Solver impulsive_solver(WakeMode mode = WakeMode::kPrescribed) {
   Options options;
   options.density = 1.0;
   options.solver.threads = 2;
-  options.wake.mode = WakeMode::kPrescribed;
+  options.wake.mode = mode;
   options.wake.max_rows = 200;
   return Solver(model_of(validation_wing(16, 10)), options);
 }
@@ -78,6 +78,18 @@ TEST(Shedding, ImpulsiveStartHasNoStepToStepOscillation) {
     std::printf("dt %.0e s (U dt / c %.0e): CL %.5f, oscillation %.2e = %.4f%% of CL\n", c.dt,
                 kSpeed * c.dt, cl.back(), osc, 100.0 * osc / cl.back());
     EXPECT_LT(osc, 5e-4 * cl.back()) << "dt = " << c.dt;
+  }
+}
+
+// The free wake likewise (before: 1.3 / 1.1 / 0.9% at dt = 0.01 / 0.003 / 0.001 s).
+TEST(Shedding, FreeWakeImpulsiveStartHasNoStepToStepOscillation) {
+  const Solver solver = impulsive_solver(WakeMode::kFree);
+  for (const double dt : {1e-2, 1e-3}) {
+    const std::vector<double> cl = impulsive_cl(solver, dt, 2.01 / kSpeed);
+    const double osc = oscillation(cl, dt, 1.0, 2.0);
+    std::printf("free wake, dt %.0e s: CL %.5f, oscillation %.2e = %.4f%% of CL\n", dt, cl.back(),
+                osc, 100.0 * osc / cl.back());
+    EXPECT_LT(osc, 5e-4 * cl.back()) << "dt = " << dt;
   }
 }
 

@@ -27,9 +27,11 @@ struct Iteration {
 
 // Right-preconditioned BiCGSTAB (van der Vorst 1992), the iteration of Eigen's BiCGSTAB
 // (restart when rho vanishes) with the matrix products on ctx.threads threads (multiply). x holds
-// the initial guess on entry and the solution on return.
+// the initial guess on entry and the solution on return. It stops at |r| <= tolerance x
+// max(|b|, reference): reference = |b| of the main solve makes a small correction's solve as
+// accurate in absolute terms as the main one (not relative to its own, tiny right-hand side).
 Iteration bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
-                   const BlockLUPreconditioner& M, Eigen::VectorXd& x) {
+                   const BlockLUPreconditioner& M, Eigen::VectorXd& x, double reference = 0.0) {
   const Eigen::Index n = b.size();
   const int threads = ctx.threads;
   Iteration out;
@@ -39,7 +41,8 @@ Iteration bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::Ve
     out.converged = true;
     return out;
   }
-  const double tol2 = ctx.options.solver.tolerance * ctx.options.solver.tolerance * b2;
+  const double tol2 =
+      ctx.options.solver.tolerance * ctx.options.solver.tolerance * std::max(b2, reference * reference);
   const double eps2 = Eigen::NumTraits<double>::epsilon() * Eigen::NumTraits<double>::epsilon();
   Eigen::VectorXd r(n), v = Eigen::VectorXd::Zero(n), p = Eigen::VectorXd::Zero(n), y, z, s, t;
   multiply(A, x, r, threads);
@@ -75,7 +78,7 @@ Iteration bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::Ve
   }
   out.iterations = i;
   out.error = std::sqrt(r.squaredNorm() / b2);
-  out.converged = out.error <= ctx.options.solver.tolerance && x.allFinite();
+  out.converged = r.squaredNorm() <= tol2 && x.allFinite();
   return out;
 }
 
@@ -94,7 +97,9 @@ void run_block_lu_bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const E
   if (!summary.converged) summary.message = not_converged(it.iterations, it.error);
   if (remesh_rhs.size() && remesh_rhs.norm() > 0) {
     out->correction = Eigen::VectorXd::Zero(n);
-    if (!bicgstab(ctx, A, remesh_rhs, M, out->correction).converged) out->correction.setZero(n);
+    const Iteration ic = bicgstab(ctx, A, remesh_rhs, M, out->correction, rhs.norm());
+    if (!ic.converged)
+      out->correction.setZero(n);
   }
 }
 
@@ -118,6 +123,9 @@ void run_diagonal_bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const E
     summary.message = not_converged(solver.iterations(), solver.error());
   }
   if (remesh_rhs.size() && remesh_rhs.norm() > 0) {
+    // As accurate in absolute terms as mu (Eigen's tolerance is relative to the rhs).
+    solver.setTolerance(std::min(1.0, ctx.options.solver.tolerance *
+                                          std::max(1.0, rhs.norm() / remesh_rhs.norm())));
     out->correction = solver.solve(remesh_rhs);
     if (solver.info() != Eigen::Success) out->correction.setZero(n);
   }
