@@ -221,6 +221,8 @@ void write_state(Writer& w, const panel::State& s) {
   w.vecx(s.dphi_dt);
   w.vecx(s.pressure);
   w.vec3s(s.surface_velocity);
+  w.vecx(s.previous_doublet);  // (version >= 3)
+  w.f64(s.previous_dt);
 }
 
 panel::State read_state(Reader& r) {
@@ -255,6 +257,10 @@ panel::State read_state(Reader& r) {
   s.dphi_dt = r.vecx();
   s.pressure = r.vecx();
   s.surface_velocity = r.vec3s();
+  if (r.version() >= 3) {
+    s.previous_doublet = r.vecx();
+    s.previous_dt = r.f64();
+  }
   return s;
 }
 

@@ -742,7 +742,8 @@ std::size_t state_bytes(const panel::State& s) {
   for (const auto& b : s.bodies)
     for (const auto& v : b.surface_node_velocities) n += v.size() * sizeof(Vector3);
   for (const auto& w : s.wakes) n += w.nodes.size() * sizeof(Vector3) + w.strength.size() * sizeof(double);
-  n += static_cast<std::size_t>(s.doublet.size() + s.source.size() + s.dphi_dt.size() + s.pressure.size()) *
+  n += static_cast<std::size_t>(s.doublet.size() + s.source.size() + s.dphi_dt.size() +
+                                s.pressure.size() + s.previous_doublet.size()) *
        sizeof(double);
   return n + s.surface_velocity.size() * sizeof(Vector3);
 }

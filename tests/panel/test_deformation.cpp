@@ -97,22 +97,25 @@ TEST(Deformation, PlungeAsDeformationEqualsRigidPlunge) {
 struct BreathingErrors {
   double mean = 0, pointwise = 0;
 };
-BreathingErrors breathing_sphere(int n, double rate0, double acceleration) {
+BreathingErrors breathing_sphere(int n, double rate0, double acceleration, int time_order = 1,
+                                 double dt = 5e-3, Eigen::VectorXd* pressure_at_end = nullptr) {
   const double r0 = 1.0;
   Body body{"sphere", {make_sphere(r0, n)}, {}};
   body.reference.area = std::numbers::pi * r0 * r0;
   body.reference.chord = body.reference.span = 2 * r0;
   const auto model = model_of(std::move(body));
-  Solver solver(model, Options{});
+  Options options;
+  options.solver.time_order = time_order;
+  Solver solver(model, options);
   Workspace ws = solver.make_workspace();
   const std::vector<Vector3>& rest = model->bodies()[0].surfaces[0].nodes();
   auto radius = [&](double t) { return r0 + rate0 * t + 0.5 * acceleration * t * t; };
   auto rate = [&](double t) { return rate0 + acceleration * t; };
   State s = solver.initial_state();  // still air
   solver.solve_steady(ws, s);
-  const double dt = 5e-3;
   BreathingErrors e;
-  for (int k = 1; k <= 80; ++k) {
+  const int steps = static_cast<int>(std::lround(0.4 / dt));
+  for (int k = 1; k <= steps; ++k) {
     const double t = k * dt;
     std::vector<Vector3> nodes(rest.size()), velocities(rest.size());
     for (std::size_t v = 0; v < rest.size(); ++v) {
@@ -122,11 +125,12 @@ BreathingErrors breathing_sphere(int n, double rate0, double acceleration) {
     s.bodies[0].surface_nodes = {nodes};
     s.bodies[0].surface_node_velocities = {velocities};
     solver.step(ws, s, dt);
-    if (k < 8) continue;
+    if (t < 0.04 - 1e-12) continue;
     const double expected = kRho * (radius(t) * acceleration + 1.5 * rate(t) * rate(t));
     e.mean = std::max(e.mean, std::abs(s.pressure.mean() - expected) / expected);
     e.pointwise = std::max(e.pointwise, (s.pressure.array() - expected).abs().maxCoeff() / expected);
   }
+  if (pressure_at_end) *pressure_at_end = s.pressure;
   return e;
 }
 
@@ -149,6 +153,26 @@ TEST(Deformation, BreathingSphereMatchesRayleighPressure) {
     // Constant rate: second order in the panel size (ratio 0.25); accelerating: the first-order
     // dmu/dt error (about 0.4% at dt = 5 ms) stays.
     EXPECT_LT(fine.mean, (c.acceleration > 0 ? 0.5 : 0.3) * coarse.mean) << "no convergence under refinement";
+  }
+}
+
+// The time error of the pressure (against the same mesh at dt = 0.625 ms, at t = 0.4 s) of the
+// accelerating breathing sphere: first order with time_order 1, second order with 2.
+TEST(Deformation, SecondOrderDphiDtHasASecondOrderTimeError) {
+  Eigen::VectorXd reference;
+  breathing_sphere(6, 0.0, 2.0, 2, 0.625e-3, &reference);
+  for (const int order : {1, 2}) {
+    std::vector<double> err;
+    for (const double dt : {10e-3, 5e-3, 2.5e-3}) {
+      Eigen::VectorXd p;
+      breathing_sphere(6, 0.0, 2.0, order, dt, &p);
+      err.push_back((p - reference).cwiseAbs().maxCoeff() / reference.cwiseAbs().maxCoeff());
+    }
+    const double order_1 = std::log2(err[0] / err[1]), order_2 = std::log2(err[1] / err[2]);
+    std::printf("time_order %d: pressure error %.2e / %.2e / %.2e at dt = 10 / 5 / 2.5 ms "
+                "(observed order %.2f, %.2f)\n", order, err[0], err[1], err[2], order_1, order_2);
+    EXPECT_GT(order_2, order - 0.3);
+    EXPECT_LT(order_2, order + 0.5);
   }
 }
 

@@ -243,7 +243,9 @@ TEST(Phases, SolveLinearGivesTheSameSolutionWithLUAndBiCGSTAB) {
     EXPECT_LT(summary.residual, 1e-10);
     EXPECT_LT((it.mu - lu.mu).norm(), 1e-8 * lu.mu.norm());
     ASSERT_EQ(it.correction.size(), lu.correction.size());
-    EXPECT_LT((it.correction - lu.correction).norm(), 1e-8 * lu.correction.norm());
+    // The correction is solved as accurately as mu in absolute terms (to the main right-hand
+    // side's tolerance), not relative to its own, much smaller norm.
+    EXPECT_LT((it.correction - lu.correction).norm(), 1e-8 * lu.mu.norm());
   }
   EXPECT_GT(lu.correction.norm(), 0.0);
   // Warm-started from the solution itself, BiCGSTAB has nothing left to do.
@@ -388,12 +390,52 @@ TEST(Phases, DoubletRateIsTheCorrectedBackwardDifference) {
   };
   const Eigen::VectorXd mu = vec({1.0, 2.0, 4.0}), previous = vec({0.5, 2.5, 4.0}),
                         correction = vec({0.25, 0.0, -1.0}), zero = vec({0.0, 0.0, 0.0});
-  EXPECT_EQ(d::doublet_rate(mu, &previous, correction, 0.5), vec({0.5, -1.0, 2.0}));
-  EXPECT_EQ(d::doublet_rate(mu, &previous, Eigen::VectorXd(), 0.5), vec({1.0, -1.0, 0.0}));
-  EXPECT_EQ(d::doublet_rate(mu, nullptr, correction, 0.5), zero);
-  EXPECT_EQ(d::doublet_rate(mu, &previous, correction, 0.0), zero);
+  const Eigen::VectorXd none;
+  auto first = [&](const Eigen::VectorXd* p, const Eigen::VectorXd& c, double dt) {
+    return d::doublet_rate(mu, p, c, dt, none, 0.0, 2).rate;
+  };
+  EXPECT_EQ(first(&previous, correction, 0.5), vec({0.5, -1.0, 2.0}));
+  EXPECT_EQ(first(&previous, Eigen::VectorXd(), 0.5), vec({1.0, -1.0, 0.0}));
+  EXPECT_EQ(first(nullptr, correction, 0.5), zero);
+  EXPECT_EQ(first(&previous, correction, 0.0), zero);
   const Eigen::VectorXd other = vec({1.0, 1.0});
-  EXPECT_EQ(d::doublet_rate(mu, &other, correction, 0.5), zero);
+  EXPECT_EQ(first(&other, correction, 0.5), zero);
+  // The history it hands on: previous carried onto the new wake, and dt.
+  const d::DoubletRate r = d::doublet_rate(mu, &previous, correction, 0.5, none, 0.0, 2);
+  EXPECT_EQ(r.carried, vec({0.75, 2.5, 3.0}));
+  EXPECT_EQ(r.dt, 0.5);
+  EXPECT_EQ(d::doublet_rate(mu, nullptr, correction, 0.5, none, 0.0, 2).carried.size(), 0);
+}
+
+// Second order: exact for a quadratic in time on any three unequal steps (the remeshing
+// correction applied to both older solves), and the first-order difference with order 1.
+TEST(Phases, DoubletRateIsVariableStepBdf2) {
+  const auto f = [](double t) {
+    Eigen::VectorXd v(2);
+    v << 1.0 + 2.0 * t - 3.0 * t * t, -0.5 * t * t;
+    return v;
+  };
+  const auto df = [](double t) {
+    Eigen::VectorXd v(2);
+    v << 2.0 - 6.0 * t, -t;
+    return v;
+  };
+  const Eigen::VectorXd c = Eigen::Vector2d(0.125, -0.25);
+  for (const auto& [h2, h1] : {std::pair{0.1, 0.1}, {0.3, 0.01}, {0.02, 0.05}, {0.05, 0.2}}) {
+    const double t = 0.7;
+    // The older solves as they are stored: without this step's correction c, which the rate
+    // adds back to both.
+    const Eigen::VectorXd mu = f(t), previous = f(t - h1) - c, before = f(t - h1 - h2) - c;
+    const d::DoubletRate r = d::doublet_rate(mu, &previous, c, h1, before, h2, 2);
+    EXPECT_LT((r.rate - df(t)).norm(), 1e-9 * (1 + 1 / h1)) << h2 << " then " << h1;
+    const d::DoubletRate r1 = d::doublet_rate(mu, &previous, c, h1, before, h2, 1);
+    EXPECT_LT((r1.rate - (f(t) - f(t - h1)) / h1).norm(), 1e-9 * (1 + 1 / h1));
+  }
+  // A step more than kMaxBdf2StepRatio times the one before: first order.
+  const double h2 = 1e-4, h1 = 0.2, t = 0.7;
+  const Eigen::VectorXd previous = f(t - h1) - c, before = f(t - h1 - h2) - c;
+  const d::DoubletRate r = d::doublet_rate(f(t), &previous, c, h1, before, h2, 2);
+  EXPECT_LT((r.rate - (f(t) - f(t - h1)) / h1).norm(), 1e-9 * (1 + 1 / h1));
 }
 
 TEST(Phases, SurfacePressureIsUnsteadyBernoulliOfTheSurfaceVelocity) {

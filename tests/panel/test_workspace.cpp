@@ -25,6 +25,8 @@ void expect_same_bits(const State& a, const State& b, const std::string& where) 
   EXPECT_EQ(a.source, b.source) << where;
   EXPECT_EQ(a.pressure, b.pressure) << where;
   EXPECT_EQ(a.dphi_dt, b.dphi_dt) << where;
+  EXPECT_EQ(a.previous_doublet, b.previous_doublet) << where;
+  EXPECT_EQ(a.previous_dt, b.previous_dt) << where;
   EXPECT_EQ(a.surface_velocity, b.surface_velocity) << where;
   ASSERT_EQ(a.wakes.size(), b.wakes.size()) << where;
   for (std::size_t w = 0; w < a.wakes.size(); ++w) {
@@ -238,6 +240,13 @@ TEST(Workspace, MalformedResultsAreRefusedNamingTheField) {
       {"state.solved is set but state.source is empty", [](State& s) { s.source.resize(0); }},
       {"state.pressure: 5 values", [](State& s) { s.pressure.resize(5); }},
       {"state.dphi_dt: 1 values", [](State& s) { s.dphi_dt.resize(1); }},
+      {"state.previous_doublet: 4 values", [](State& s) { s.previous_doublet.resize(4); }},
+      {"state.previous_dt = -1", [](State& s) { s.previous_dt = -1.0; }},
+      {"state.previous_doublet[0] is not finite",
+       [](State& s) {
+         s.previous_doublet = s.doublet;
+         s.previous_doublet[0] = kNaN;
+       }},
       {"state.surface_velocity: 2 values", [](State& s) { s.surface_velocity.resize(2); }},
       {"state.source[2] is not finite", [](State& s) { s.source[2] = kNaN; }},
       {"state.doublet[0] is not finite", [](State& s) { s.doublet[0] = -kNaN; }},

@@ -38,6 +38,8 @@ void Options::validate() const {
     bad(is("solver.mode_table_step", solver.mode_table_step) +
         ": must be >= 0 and finite (0 = off)");
   if (solver.threads < 0) bad(is("solver.threads", solver.threads) + ": must be >= 0 (0 = all)");
+  if (solver.time_order != 1 && solver.time_order != 2)
+    bad(is("solver.time_order", solver.time_order) + ": must be 1 or 2");
   if (!(wake.row_length >= 0) || !std::isfinite(wake.row_length))
     bad(is("wake.row_length", wake.row_length) +
         ": must be >= 0 and finite (0 = 0.1 x mean chord)");

@@ -117,6 +117,12 @@ void check_results(const Model& model, const State& state) {
   sized(state.doublet.size(), "doublet");
   sized(state.source.size(), "source");
   sized(state.dphi_dt.size(), "dphi_dt");
+  sized(state.previous_doublet.size(), "previous_doublet");
+  if (!(state.previous_dt >= 0) || !std::isfinite(state.previous_dt))
+    bad("state.previous_dt = " + num(state.previous_dt) + ": must be >= 0 and finite");
+  for (Eigen::Index i = 0; i < state.previous_doublet.size(); ++i)
+    if (!std::isfinite(state.previous_doublet[i]))
+      bad("state.previous_doublet[" + num(i) + "] is not finite");
   sized(state.pressure.size(), "pressure");
   sized(static_cast<Eigen::Index>(state.surface_velocity.size()), "surface_velocity");
   if (!state.solved) return;
@@ -206,8 +212,12 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
   const std::vector<Vector3> w_t =
       marcov ? detail::marcov_tangential_velocity(ctx, world, wake, system, sources.sigma, x.mu)
              : std::vector<Vector3>();
-  detail::surface_pressure(ctx, world, sources, x.mu, w_t,
-                           detail::doublet_rate(x.mu, previous, x.correction, dt), state);
+  detail::DoubletRate rate =
+      detail::doublet_rate(x.mu, previous, x.correction, dt, state.previous_doublet,
+                           state.previous_dt, ctx.options.solver.time_order);
+  detail::surface_pressure(ctx, world, sources, x.mu, w_t, std::move(rate.rate), state);
+  state.previous_doublet = std::move(rate.carried);
+  state.previous_dt = rate.dt;
   state.doublet = std::move(x.mu);
   state.source = std::move(sources.sigma);
   state.solved = true;

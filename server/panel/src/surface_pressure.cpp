@@ -5,18 +5,29 @@
 
 namespace vortexd::panel::detail {
 
-Eigen::VectorXd doublet_rate(const Eigen::VectorXd& mu, const Eigen::VectorXd* previous,
-                             const Eigen::VectorXd& correction, double dt) {
+DoubletRate doublet_rate(const Eigen::VectorXd& mu, const Eigen::VectorXd* previous,
+                         const Eigen::VectorXd& correction, double dt,
+                         const Eigen::VectorXd& before, double before_dt, int order) {
   const Eigen::Index n = mu.size();
-  Eigen::VectorXd rate;
-  rate.setZero(n);
-  if (previous && previous->size() == n && dt > 0) {
-    if (correction.size() == n)
-      rate = (mu - (*previous + correction)) / dt;
+  DoubletRate out;
+  out.rate.setZero(n);
+  if (!previous || previous->size() != n || !(dt > 0)) return out;
+  const bool corrected = correction.size() == n;
+  out.carried = corrected ? Eigen::VectorXd(*previous + correction) : *previous;
+  out.dt = dt;
+  if (order >= 2 && before.size() == n && before_dt > 0 && dt <= kMaxBdf2StepRatio * before_dt) {
+    // Variable-step BDF2 at t_n over t_n, t_n - dt, t_n - dt - before_dt (w = dt / before_dt):
+    // exact for quadratics in time.
+    const double w = dt / before_dt;
+    const double a0 = (1.0 + 2.0 * w) / (1.0 + w), a1 = 1.0 + w, a2 = w * w / (1.0 + w);
+    if (corrected)
+      out.rate = (a0 * mu - a1 * out.carried + a2 * (before + correction)) / dt;
     else
-      rate = (mu - *previous) / dt;
+      out.rate = (a0 * mu - a1 * out.carried + a2 * before) / dt;
+  } else {
+    out.rate = (mu - out.carried) / dt;
   }
-  return rate;
+  return out;
 }
 
 std::vector<Vector3> marcov_tangential_velocity(const Context& ctx, const World& world,

@@ -24,10 +24,21 @@
 
 namespace vortexd::panel::detail {
 
-/// (mu - (*previous + correction)) / dt, or (mu - *previous) / dt without a correction of size
-/// n; zero when previous is null or of another size, or dt <= 0.
-Eigen::VectorXd doublet_rate(const Eigen::VectorXd& mu, const Eigen::VectorXd* previous,
-                             const Eigen::VectorXd& correction, double dt);
+struct DoubletRate {
+  Eigen::VectorXd rate;     ///< dmu/dt per panel, m^2/s^2
+  Eigen::VectorXd carried;  ///< *previous + correction: the next step's State::previous_doublet
+  double dt = 0.0;          ///< the next step's State::previous_dt (0: no history)
+};
+
+/// Body-fixed dmu/dt at the latest solve. carried = *previous + correction (a correction of
+/// size n: the response to the wake's remeshing since previous was solved). With order 2 and a
+/// history (before: the solve before previous, carried onto previous's wake; before_dt > 0)
+/// the variable-step BDF2 formula over mu, carried and before + correction; otherwise
+/// (mu - carried) / dt. Zero rate and no history when previous is null or of another size, or
+/// dt <= 0.
+DoubletRate doublet_rate(const Eigen::VectorXd& mu, const Eigen::VectorXd* previous,
+                         const Eigen::VectorXd& correction, double dt,
+                         const Eigen::VectorXd& before, double before_dt, int order);
 
 /// Marcov's w_t at every collocation point (W, m/s): the cached self-influence velocities, the
 /// Kutta rows (strength mu_upper - mu_lower), the frozen wake rows (system.wake_velocity) and,

@@ -52,6 +52,9 @@ enum class WakeMode {
   kPrescribed,  ///< wake nodes move with the wind only (the unsteady "fixed wake")
 };
 
+/// Largest ratio of a step to the one before for which time_order = 2 uses BDF2.
+inline constexpr double kMaxBdf2StepRatio = 4.0;
+
 struct SolverOptions {
   LinearSolver linear_solver = LinearSolver::kBiCGSTAB;
   double tolerance = 1e-10;    ///< BiCGSTAB relative residual (paper, Table 3), >= kMinTolerance
@@ -80,6 +83,20 @@ struct SolverOptions {
   /// function of the state. Any other shape, and a body of more than 1448 panels (1024 with
   /// Marcov: four table entries must fit in 256 MiB), is rebuilt exactly.
   double mode_table_step = 0.0;
+  /// Order of the body-fixed dmu/dt of the unsteady pressure.
+  /// - 1 (default): the backward difference of the last two solves. Over any sequence of steps
+  ///   the pressure's impulse is exact (the rates times the steps sum to the change of mu), so
+  ///   a co-simulation master that holds the kinematics constant over each step and halves
+  ///   steps at will (mixed 1e-6 and 1e-2 s steps, the kite's added-mass coupling) sees the
+  ///   same loads whatever its steps.
+  /// - 2: the variable-step BDF2 formula over the last three solves, for smooth prescribed
+  ///   kinematics (forced oscillations, deformation histories): its time error is O(dt^2)
+  ///   against O(dt). It is first order on the first step after a start or a steady solve and
+  ///   when the step grew more than kMaxBdf2StepRatio times (the older difference would be
+  ///   amplified). It does not keep the per-step impulse: with kinematics that jump at every
+  ///   step it spreads the jump over two steps (1.5 / -0.5 of it at equal steps), which the
+  ///   kite's added-mass coupling cannot follow.
+  int time_order = 1;
 };
 
 struct WakeOptions {

@@ -78,6 +78,12 @@ struct State {
   Eigen::VectorXd doublet;   ///< mu per panel (= perturbation potential outside), m^2/s
   Eigen::VectorXd source;    ///< sigma per panel, m/s
   Eigen::VectorXd dphi_dt;   ///< body-fixed time derivative of mu, m^2/s^2 (0 for steady)
+  /// History of the second-order dphi/dt (SolverOptions::time_order): the doublets of the solve
+  /// before the latest one, carried onto the latest wake (the remeshing correction of the
+  /// latest step applied), and the step between those two solves, s. Empty and 0 after a
+  /// steady solve or a first step.
+  Eigen::VectorXd previous_doublet;
+  double previous_dt = 0.0;
   Eigen::VectorXd pressure;  ///< p - p_inf per panel, Pa
   std::vector<Vector3> surface_velocity;  ///< fluid velocity relative to the panel, W, m/s
 };

@@ -16,7 +16,9 @@
 //   (Session::recover() does that).
 // - kFormatVersion changes whenever the payload layout changes; an unknown version is kDataLoss
 //   (never a silent misread). Older versions this daemon knows are read: version 1 (before the
-//   deformation rates) decodes with zero rates and no node velocities. The test Durability.RecordLayoutMatchesEngineTypes fails when a
+//   deformation rates) decodes with zero rates and no node velocities; versions 1 and 2 (before
+//   the second-order dphi/dt) decode with no dphi/dt history, so the first step after recovery
+//   is first order, as after a start. The test Durability.RecordLayoutMatchesEngineTypes fails when a
 //   panel type gains or loses a member, as a reminder to bump it.
 #pragma once
 
@@ -28,7 +30,7 @@
 
 namespace vortexd::session::record {
 
-inline constexpr std::uint16_t kFormatVersion = 2;
+inline constexpr std::uint16_t kFormatVersion = 3;
 inline constexpr std::uint16_t kOldestFormatVersion = 1;
 
 enum class Kind : std::uint8_t { kSnapshot = 1, kInfo = 2, kRecipe = 3 };
