@@ -501,6 +501,7 @@ panel::Options options(const v1::CreateSessionRequest& r) {
   o.solver.threads = count(s.threads(), "solver.threads", INT_MAX);  // 0: the session's default
   o.solver.mode_table_step = s.mode_table_step();  // >= 0 and finite: Options::validate
   o.solver.wake_far_field_ratio = s.wake_far_field_ratio();  // likewise
+  if (s.time_order() != 0) o.solver.time_order = count(s.time_order(), "solver.time_order", 1000);
 
   const auto& w = r.wake();
   o.wake.mode = wake_mode(w.mode(), "wake.mode");

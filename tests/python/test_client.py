@@ -293,3 +293,63 @@ def test_solve_steady_is_a_steady_step(client):
         nxt = s.step(0.01)  # an unsteady step continues from the steady wake
         assert nxt.step_index == 2
         assert nxt.load("wing").coefficients.cl == pytest.approx(cl, rel=0.003)
+
+
+def _cube_sphere(n):
+    """A closed cube-sphere of radius 1 m: 6 n x n quads, counter-clockwise seen from outside."""
+    nodes, index, quads = [], {}, []
+
+    def node(p):
+        key = tuple(np.round(p, 12))
+        if key not in index:
+            index[key] = len(nodes)
+            nodes.append(np.asarray(p, dtype=float) / np.linalg.norm(p))
+        return index[key]
+
+    g = np.linspace(-1.0, 1.0, n + 1)
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            u_axis, v_axis = (axis + 1) % 3, (axis + 2) % 3
+            for i in range(n):
+                for j in range(n):
+                    ids = []
+                    for di, dj in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                        p = np.zeros(3)
+                        p[axis], p[u_axis], p[v_axis] = sign, g[i + di], g[j + dj]
+                        ids.append(node(p))
+                    quads.append(ids if sign > 0 else ids[::-1])
+    return np.array(nodes), np.array(quads)
+
+
+def test_time_order_two_is_a_second_order_dphi_dt(client):
+    # a sphere oscillating in still air, U(t) = U0 sin(w t): the potential-flow force is the
+    # added mass's, F = -(rho V / 2) dU/dt. With time_order 2 its time error is second order;
+    # the first-order default's is first order. 3 is refused.
+    nodes, quads = _cube_sphere(6)
+    sphere = vortexd.body("sphere", [vortexd.mesh(nodes, quads)],
+                          reference=vortexd.Reference(area=math.pi))
+    rho, u0, omega, t_end = 1.2, 1.0, 2.0 * math.pi, 0.3
+
+    def error(order, dt):
+        with client.create_session([sphere], density=rho,
+                                   solver=vortexd.SolverOptions(time_order=order)) as s:
+            s.set_wind([0.0, 0.0, 0.0])
+            t = 0.0
+            for _ in range(int(round(t_end / dt))):
+                te = t + dt  # the pose and velocity at the solve's time, exactly
+                u = u0 * math.sin(omega * te)
+                x = u0 / omega * (1.0 - math.cos(omega * te))
+                s.set_body("sphere", position=[x - dt * u, 0.0, 0.0], velocity=[u, 0.0, 0.0])
+                r = s.step(dt)
+                t = te
+            exact = -0.5 * rho * (4.0 / 3.0 * math.pi) * u0 * omega * math.cos(omega * t)
+            return abs(r.load("sphere").force[0] - exact)
+
+    # measured (N, of an amplitude of 15.8 N): order 1: 1.01 / 0.54 at dt = 0.02 / 0.01 s (first
+    # order); order 2: 0.052 / 0.065, the mesh's own error (6 x 6 panels per face)
+    e = {order: [error(order, dt) for dt in (0.02, 0.01)] for order in (1, 2)}
+    print("force error (dt 0.02, 0.01):", e)
+    assert 0.4 < e[1][1] / e[1][0] < 0.6, e
+    assert e[2][0] < 0.1 * e[1][0] and e[2][1] < 0.25 * e[1][1], e
+    with pytest.raises(vortexd.VortexdError, match="time_order = 3"):
+        client.create_session([sphere], solver=vortexd.SolverOptions(time_order=3))

@@ -905,6 +905,8 @@ TEST_F(ServiceErrors, InvalidOptionsAreInvalidArgumentNamingTheField) {
        [](v1::CreateSessionRequest& r) {
          r.mutable_solver()->set_far_field_ratio(-std::numeric_limits<double>::infinity());
        }},
+      {"options: solver.time_order = 3: must be 1 or 2",
+       [](v1::CreateSessionRequest& r) { r.mutable_solver()->set_time_order(3); }},
       {"options: solver.wake_far_field_ratio = -1: must be >= 0 and finite",
        [](v1::CreateSessionRequest& r) { r.mutable_solver()->set_wake_far_field_ratio(-1.0); }},
       {"options: solver.wake_far_field_ratio = nan: must be >= 0 and finite",

@@ -190,7 +190,7 @@ class SolverOptions:
     (0 = the daemon's --solver-threads); ``mode_table_step`` (0 = off: the amplitude spacing of
     the influence table of a body with one deformation mode, see the proto);
     ``wake_far_field_ratio`` (0 = far_field_ratio: the far field of the wake's potential at the
-    body, see the proto)."""
+    body, see the proto); ``time_order`` (0 = 1: the order of dmu/dt, 1 or 2, see the proto)."""
     linear_solver: str = "bicgstab"
     tolerance: float = 0.0
     max_iterations: int = 0
@@ -199,6 +199,7 @@ class SolverOptions:
     threads: int = 0
     mode_table_step: float = 0.0
     wake_far_field_ratio: float = 0.0
+    time_order: int = 0
 
     def to_proto(self) -> pb.SolverOptions:
         """The vortexd.v1.SolverOptions message."""
@@ -210,7 +211,8 @@ class SolverOptions:
                                                        "surface_velocity"),
                                 threads=int(self.threads),
                                 mode_table_step=float(self.mode_table_step),
-                                wake_far_field_ratio=float(self.wake_far_field_ratio))
+                                wake_far_field_ratio=float(self.wake_far_field_ratio),
+                                time_order=int(self.time_order))
 
 
 @dataclass
