@@ -4,10 +4,8 @@
 by this daemon, and its session continues as a fresh session that replays the fixture's calls in
 the same daemon: the info exactly, and the loads of the next step to a relative 1e-2. The old
 build's state and this build's replay differ by what the engine changed since: the shedding of
-the wake (the Kutta row keeps its length, server/panel/include/vortexd/panel/wake.h) moves the
-next step's force by 0.4%; a misread record moves it by far more. The checkpoint's step is
-compared bit for bit. The in-process test Durability.FormatVersion1StoreContinuesAsAFreshReplay compares every
-panel field and the wake as well.
+the wake (server/panel/include/vortexd/panel/wake.h) moves the next step's force by about 0.3%;
+a misread record moves it by far more. The checkpoint's step is compared bit for bit.
 
 The fixture (data/v1/sessions.db): one steered wing, wind (10, 0, 1) m/s, steps k = 0..3 of
 dt 0.05 s after SetState steering = 0.1 k, a checkpoint cp-1, at step index 4.
@@ -100,7 +98,8 @@ def main():
         check(r.step_index == 5, f"step index 5 after the step, got {r.step_index}")
         got = force(r)
         # The stored wake was shed by the old engine, the replay's by this one (the Kutta row
-        # now keeps its length, wake.h): the next step's force differs by 0.4%; 1% allowed.
+        # now keeps its length and a shed row takes its step's mean Kutta strength, wake.h):
+        # the next step's force differs by about 0.3%; 1% allowed.
         check(close(got, force(want), SHEDDING),
               f"the recovered session continues as the replay: {got} vs {force(want)}")
         # The old checkpoint restores, and the same step again gives the same answer.

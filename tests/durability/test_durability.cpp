@@ -730,12 +730,13 @@ TEST(Durability, FormatVersion1StoreContinuesAsAFreshReplay) {
   // double read as a float (6e-8 relative) is not, and is left to the bit-exact round trip of
   // Durability.RecordRoundTripIsBitIdenticalAndEveryCorruptionIsDataLoss.
   constexpr double kSplit = 1e-5, kSplitMargin = 1e-7;
-  // The shedding changed as well (the Kutta row keeps its length, wake.h): the stored wake has
-  // the old engine's rows, the replay this one's, so the stored doublets and wake are only
-  // checked for their shape too (the doublets to kShedding), and the step after recovery, taken
-  // by this engine from either state, agrees to kShedding (measured: doublets 1.6%, force 0.4%,
-  // the pitching moment about the origin 5%).
-  constexpr double kShedding = 6e-2, kSheddingMargin = 1e-3;
+  // The shedding changed as well (the Kutta row keeps its length and a shed row takes the mean
+  // Kutta strength of its step, wake.h): the stored wake and doublets are the old engine's, the
+  // replay's this one's (at this fixture's coarse steps, 0.5 m of travel per step, doublets
+  // differ by up to 7%). So the stored doublets and wake are only checked for their shape, the
+  // sources and the geometry at kSplit, and the step after recovery, taken by this engine from
+  // either state, agrees in force and lift to kShedding of the force (measured 0.27%).
+  constexpr double kShedding = 2e-2;
   // The surface velocity fit changed too (tip caps on patches of their own and a distance-
   // weighted fit, body_cache.cpp; this small wing's lift moved by 13%, mostly at its tips): what
   // the stored answers derive from it (surface velocity, pressure, Cp and the loads) is the old
@@ -767,13 +768,15 @@ TEST(Durability, FormatVersion1StoreContinuesAsAFreshReplay) {
     EXPECT_GT(rest_old.wakes(w).strength_size(), 0);
   rest_old.clear_wakes();
   rest_new.clear_wakes();
-  EXPECT_EQ(approximately(rest_old, rest_new, kShedding, kSheddingMargin), "")
-      << "the recovered state";
-  EXPECT_EQ(approximately(last_old, last_new, kShedding, kSheddingMargin), "")
-      << "the stored answer of the last step";
   ASSERT_EQ(rest_old.fields_size(), rest_new.fields_size());
-  for (int f = 0; f < rest_old.fields_size(); ++f)
+  for (int f = 0; f < rest_old.fields_size(); ++f) {
     EXPECT_EQ(rest_old.fields(f).doublet_size(), rest_new.fields(f).doublet_size());
+    rest_old.mutable_fields(f)->clear_doublet();
+    rest_new.mutable_fields(f)->clear_doublet();
+  }
+  EXPECT_EQ(approximately(rest_old, rest_new, kSplit, kSplitMargin), "")
+      << "the recovered state's geometry and sources";
+  EXPECT_EQ(last_old.loads_size(), last_new.loads_size()) << "the stored answer of the last step";
   const auto& fo = static_cast<const v1::GetLoadsResponse&>(*fit_state_old);
   const auto& fn = static_cast<const v1::GetLoadsResponse&>(*fit_state_new);
   ASSERT_EQ(fo.fields_size(), fn.fields_size());
@@ -789,12 +792,23 @@ TEST(Durability, FormatVersion1StoreContinuesAsAFreshReplay) {
   // It continues as the replay does.
   const v1::StepResponse next_old = old.step(kSession, 4), next_new = fresh.step(id, 4);
   EXPECT_EQ(next_old.step_index(), 5u);
-  EXPECT_EQ(approximately(next_old, next_new, kShedding, kSheddingMargin), "")
-      << "the step after recovery";
+  ASSERT_EQ(next_old.loads_size(), next_new.loads_size());
+  for (int b = 0; b < next_old.loads_size(); ++b) {
+    const auto& lo = next_old.loads(b);
+    const auto& ln = next_new.loads(b);
+    const Eigen::Vector3d fo(lo.force().x(), lo.force().y(), lo.force().z());
+    const Eigen::Vector3d fn(ln.force().x(), ln.force().y(), ln.force().z());
+    std::printf("[   INFO   ] the step after recovery: force %.3e of the replay's away\n",
+                (fo - fn).norm() / fn.norm());
+    EXPECT_LT((fo - fn).norm(), kShedding * fn.norm()) << "the step after recovery: force";
+    EXPECT_NEAR(lo.coefficients().cl(), ln.coefficients().cl(),
+                kShedding * std::abs(ln.coefficients().cl()))
+        << "the step after recovery: CL";
+  }
   const bool exact = bitwise(state_old, state_new) && bitwise(next_old, next_new);
   RecordProperty("bit_identical_to_the_replay", exact ? "yes" : "no");
   std::printf("[   INFO   ] the version-1 session is %s this build's replay\n",
-              exact ? "bit for bit" : "within 1e-5 of");
+              exact ? "bit for bit" : "close to");
 
   // Its checkpoint restores (the same step gives the same answer, bit for bit: same build,
   // same state), and the new fields work on the old session.

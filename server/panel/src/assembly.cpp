@@ -50,6 +50,9 @@ void wake_velocities(const Context& ctx, const World& world, const WakePanels& w
             doublet_velocity(p, x, ffr, wake.core[k]);
       else w += wake.strength[k] * doublet_velocity(p, x, ffr, wake.core[k]);
     }
+    for (const WakePanels::Implicit& m : wake.implicit)
+      kutta_vel[static_cast<std::size_t>(i) * nk + m.kutta] +=
+          m.weight * doublet_velocity(wake.panels[m.panel], x, ffr, wake.core[m.panel]);
     wake_w[i] = w;
   });
 }
@@ -100,6 +103,10 @@ Eigen::VectorXd cross_and_wake(const Context& ctx, const World& world, const Wak
       if (wake.kutta[k] < 0) continue;
       panel_potentials(wake.panels[k], points, i0, i1, ffr, nullptr, d.data());
       for (int i = i0; i < i1; ++i) kutta_col(i, wake.kutta[k]) = d[i - i0];
+    }
+    for (const WakePanels::Implicit& m : wake.implicit) {
+      panel_potentials(wake.panels[m.panel], points, i0, i1, ffr, nullptr, d.data());
+      for (int i = i0; i < i1; ++i) kutta_col(i, m.kutta) += m.weight * d[i - i0];
     }
     std::array<double, kChunk> frozen{};
     frozen_rows.add_potentials(points, i0, i1, frozen.data());

@@ -115,7 +115,10 @@ World build_world(const Context& ctx, const State& state) {
   return w;
 }
 
-WakePanels collect_wake(const Context& ctx, const State& state) {
+double shed_weight(int r, int m) { return 1.0 - (r - 0.5) / m; }
+
+WakePanels collect_wake(const Context& ctx, const State& state,
+                        const std::vector<int>* shed_rows) {
   WakePanels out;
   struct Row {
     std::size_t wake;
@@ -129,6 +132,12 @@ WakePanels collect_wake(const Context& ctx, const State& state) {
     const double core = core_radius(ctx.options, topo);
     if (wake.rows() > 0)
       out.grids.push_back({static_cast<int>(out.strength.size()), wake.rows(), nseg});
+    const int shed = shed_rows && w < shed_rows->size() ? (*shed_rows)[w] : 0;
+    const int kutta0 = static_cast<int>(out.kutta_list.size());
+    const int panel0 = static_cast<int>(out.strength.size());
+    for (int r = 1; r <= std::min(shed, wake.rows() - 1); ++r)
+      for (int s = 0; s < nseg; ++s)
+        out.implicit.push_back({panel0 + r * nseg + s, kutta0 + s, shed_weight(r, shed)});
     for (int r = 0; r < wake.rows(); ++r) {
       rows.push_back({w, r});
       for (int s = 0; s < nseg; ++s) {

@@ -128,9 +128,24 @@ struct WakePanels {
     int first, rows, segments;
   };
   std::vector<Grid> grids;
+  /// Rows shed by this step (trapezoidal shedding, shed_weight): panel `panel` carries `weight`
+  /// x this solve's Kutta strength of kutta_list[kutta] on top of its frozen strength.
+  struct Implicit {
+    int panel, kutta;
+    double weight;
+  };
+  std::vector<Implicit> implicit;
 };
 
-WakePanels collect_wake(const Context& ctx, const State& state);
+/// The share of this step's Kutta strength in shed row r (1 = next to the Kutta row) of the m
+/// rows a step shed: 1 - (r - 1/2) / m, the material's mean time across the step (the older
+/// share is the last solve's Kutta strength).
+double shed_weight(int r, int m);
+
+/// The wake panels of the state. shed_rows (one count per wake, or null): rows 1 .. count of
+/// that wake were shed by this step and are partly implicit (WakePanels::implicit).
+WakePanels collect_wake(const Context& ctx, const State& state,
+                        const std::vector<int>* shed_rows = nullptr);
 
 /// The induced velocity field of bodies and wake (velocity_field.h). Body panels use body_core
 /// (the wake core when evaluated at wake nodes, so that nodes at a trailing edge stay finite).

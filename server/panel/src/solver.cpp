@@ -165,13 +165,21 @@ TravelBound travel_bound(const Model& m, const Options& options, const State& st
 
 // ---- one solve: the phases in order ------------------------------------------------------------
 
-void set_kutta_strengths(const Model& model, const Eigen::VectorXd& mu, State& state) {
+// The Kutta rows' strengths from mu, and this solve's share of the rows the step shed.
+void set_kutta_strengths(const Model& model, const Eigen::VectorXd& mu,
+                         const std::vector<int>* shed_rows, State& state) {
   for (std::size_t w = 0; w < state.wakes.size(); ++w) {
     const WakeTopology& topo = model.wakes()[w];
     WakeState& ws = state.wakes[w];
     if (ws.rows() < 1) continue;
-    for (std::size_t s = 0; s < topo.segment_slots.size(); ++s)
-      ws.strength[s] = mu[topo.upper_panel[s]] - mu[topo.lower_panel[s]];
+    const std::size_t nseg = topo.segment_slots.size();
+    const int shed = shed_rows && w < shed_rows->size() ? (*shed_rows)[w] : 0;
+    for (std::size_t s = 0; s < nseg; ++s) {
+      const double kutta = mu[topo.upper_panel[s]] - mu[topo.lower_panel[s]];
+      ws.strength[s] = kutta;
+      for (int r = 1; r <= std::min(shed, ws.rows() - 1); ++r)
+        ws.strength[r * nseg + s] += detail::shed_weight(r, shed) * kutta;
+    }
   }
 }
 
@@ -180,12 +188,12 @@ void set_kutta_strengths(const Model& model, const Eigen::VectorXd& mu, State& s
 // previous (body-fixed) doublets when given. remesh: wake panels removed / added since
 // `previous` was computed, whose effect is taken out of dphi/dt.
 SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* previous, double dt,
-                   const WakeChange* remesh) {
+                   const WakeChange* remesh, const std::vector<int>* shed_rows = nullptr) {
   const auto t0 = Clock::now();
   const int n = ctx.model.panel_count();
   detail::update_caches(ctx, state);
   const detail::World world = detail::build_world(ctx, state);
-  const detail::WakePanels wake = detail::collect_wake(ctx, state);
+  const detail::WakePanels wake = detail::collect_wake(ctx, state, shed_rows);
   detail::Sources sources = detail::panel_sources(ctx, world, state);
   const detail::System system = detail::assemble(ctx, world, wake, sources.sigma);
   const double assembly_seconds = seconds_since(t0);
@@ -207,7 +215,7 @@ SolveSummary solve(const Context& ctx, State& state, const Eigen::VectorXd* prev
     return summary;
   }
 
-  set_kutta_strengths(ctx.model, x.mu, state);
+  set_kutta_strengths(ctx.model, x.mu, shed_rows, state);
   const bool marcov = ctx.options.solver.surface_velocity == SurfaceVelocity::kMarcov;
   const std::vector<Vector3> w_t =
       marcov ? detail::marcov_tangential_velocity(ctx, world, wake, system, sources.sigma, x.mu)
@@ -266,9 +274,13 @@ void convect_wakes(const Context& ctx, State& next, double dt) {
 }
 
 // 3. Trailing-edge rows follow the bodies; shed and coarsen. What the merging changed goes to
-// *change.
-void shed_wakes(const Context& ctx, State& next, double dt, WakeChange* change) {
+// *change. Returns, per wake, the rows shed by this step that the solve completes (trapezoidal
+// shedding: the material a step sheds left the trailing edge over the whole step, so a shed
+// row's strength is shed_weight x the new Kutta strength + the rest x the last one, which the
+// rows hold until the solve).
+std::vector<int> shed_wakes(const Context& ctx, State& next, double dt, WakeChange* change) {
   const auto& topos = ctx.model.wakes();
+  std::vector<int> shed(topos.size(), 0);
   for (std::size_t w = 0; w < topos.size(); ++w) {
     WakeState& ws = next.wakes[w];
     const std::vector<Vector3> te = detail::trailing_edge_positions(ctx, next, topos[w]);
@@ -281,9 +293,18 @@ void shed_wakes(const Context& ctx, State& next, double dt, WakeChange* change) 
       bad("dt = " + num(dt) + ": the wake of body '" + ctx.model.bodies()[topos[w].body].name +
           "' would shed " + num(rows) + " rows of " + num(row) + " m in one step, more than " +
           num(kMaxKuttaCutRows) + ": take smaller steps");
-    shed_kutta_row(ws, topos[w], row, change);
+    const int added = shed_kutta_row(ws, topos[w], row, change);
     merge_far_wake(ws, topos[w], ctx.options.wake.max_rows, change);
+    // Rows merged into the far wake by a tiny max_rows stay with the last Kutta strength.
+    if (added > 0 && added <= ws.rows() - 2) {
+      shed[w] = added;
+      const std::size_t nseg = topos[w].segment_slots.size();
+      for (int r = 1; r <= added; ++r)
+        for (std::size_t s = 0; s < nseg; ++s)
+          ws.strength[r * nseg + s] *= 1.0 - detail::shed_weight(r, added);
+    }
   }
+  return shed;
 }
 
 }  // namespace
@@ -445,14 +466,15 @@ SolveSummary Solver::step(Workspace& workspace, State& state, double dt,
   next.time += dt;
   next.step_index += 1;
   WakeChange change;
-  shed_wakes(ctx, next, dt, &change);
+  const std::vector<int> shed = shed_wakes(ctx, next, dt, &change);
   const double wake_seconds = seconds_since(t0);
   poll();
 
   // 4. Solve at t + dt.
   const bool has_previous = state.solved && state.doublet.size() == model_->panel_count();
   const Eigen::VectorXd previous = has_previous ? state.doublet : Eigen::VectorXd();
-  SolveSummary summary = solve(ctx, next, has_previous ? &previous : nullptr, dt, &change);
+  SolveSummary summary =
+      solve(ctx, next, has_previous ? &previous : nullptr, dt, &change, &shed);
   throw_if_failed(summary);
   poll();
   summary.wake_seconds = wake_seconds;

@@ -139,7 +139,7 @@ int shed_kutta_row(WakeState& wake, const WakeTopology& topo, double row_length,
   for (int j = 0; j < added; ++j)
     wake.strength.insert(wake.strength.begin() + nseg, kutta.begin(), kutta.end());
   // Behind the young rows, the first two short rows join while together at most row_length.
-  const int r = kYoungWakeRows + 1;
+  const int r = std::max(kYoungWakeRows, added) + 1;
   if (wake.rows() > r + 1) {
     const double a = row_length_at(wake, r), b = row_length_at(wake, r + 1);
     if (a + b <= row_length * (1.0 + 1e-9)) merge_wake_rows(wake, topo, r, change);

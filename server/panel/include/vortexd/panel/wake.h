@@ -15,6 +15,12 @@
 //   with it the lag of the wake behind the trailing edge, is thus the same at every step for
 //   any step size: a Kutta row stretching from row_length to 2 * row_length between cuts
 //   modulated the loads with the period of the cuts (a sawtooth in CL(t)).
+// - Trapezoidal shedding (Solver::step): the material of the rows one step sheds left the
+//   trailing edge over the whole step, so row r of the m rows takes w_r = 1 - (r - 1/2) / m of
+//   the step's own (new) Kutta strength and the rest of the last one: the solve carries w_r in
+//   the Kutta columns. shed_kutta_row itself gives the new rows the last Kutta strength; the
+//   step scales them by 1 - w_r before the solve. With the last strength alone the loads of a
+//   lifting body carried a first-order error in dt.
 // - Far wake: beyond max_rows the two oldest rows merge into one (the shared node row is
 //   dropped; strength area-weighted, which keeps the sheet's total dipole moment).
 #pragma once
