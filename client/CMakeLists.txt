@@ -11,6 +11,14 @@ if(TARGET vortexd_proto)
   set_target_properties(vortexd_client PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endif()
 
+# ParaView time series of any session (vtk_series.h): the client and the panel library's
+# VTK XML writer (no gRPC in the latter).
+if(TARGET vortexd_client)
+  add_library(vortexd_vtk_series src/vtk_series.cpp)
+  add_library(vortexd::vtk_series ALIAS vortexd_vtk_series)
+  target_link_libraries(vortexd_vtk_series PUBLIC vortexd::client vortexd::panel)
+endif()
+
 # The README's C++ snippets as programs: hello_vortexd (stubs), hello_client, hello_panel.
 add_subdirectory(examples)
 

@@ -22,7 +22,7 @@ if(TARGET vortexd_client)
   target_include_directories(vortexd_kite PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:include>)
-  target_link_libraries(vortexd_kite PUBLIC vortexd::client vortexd::cosim vortexd::tether vortexd::panel)
+  target_link_libraries(vortexd_kite PUBLIC vortexd::client vortexd::vtk_series vortexd::cosim vortexd::tether vortexd::panel)
   target_compile_features(vortexd_kite PUBLIC cxx_std_20)
 
   find_package(CLI11 CONFIG REQUIRED)

@@ -58,6 +58,8 @@ struct Flags {
   bool no_plots = false, quiet = false, free_wake = false;
   int solver_threads = 0;
   std::optional<double> fixed_step;
+  std::string vtk_dir;
+  int vtk_every = 50;
   vk::CosimOptions o;
 };
 
@@ -72,6 +74,13 @@ void add_program_flags(CLI::App& app, Flags& f) {
   app.add_option("--out", f.out_dir, "output directory (kite.csv, summary.txt, PNG plots)")
       ->capture_default_str();
   app.add_flag("--no-plots", f.no_plots, "do not run plot_kite.py");
+  app.add_option("--vtk", f.vtk_dir,
+                 "ParaView time series into this directory: flight.pvd and binary .vtp frames of "
+                 "the kite (Cp, pressure, doublet, source, velocity), its wake (doublet) and the "
+                 "tether (tension), world frame, SI");
+  app.add_option("--vtk-every", f.vtk_every, "a ParaView frame every this many accepted steps")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_flag("--quiet", f.quiet, "no progress lines");
   app.add_option("--progress", f.progress_every, "progress line every this many simulated seconds")
       ->capture_default_str();
@@ -247,9 +256,13 @@ std::string fly(const Flags& f, vortexd::client::Client& client, const std::stri
   vk::FlightStatistics stats(std::min(f.o.hold_time + 10.0, 0.5 * f.t_end), f.o.tether.wind);
   const bool tty = ::isatty(2);
   double next_progress = f.progress_every;
+  std::optional<vortexd::client::VtkSeries> vtk;
+  if (!f.vtk_dir.empty()) vtk.emplace(f.vtk_dir, "flight");
+  long accepted = 0;  // frames after accepted steps 1, 1 + N, 1 + 2 N, ... (no loads before)
   sim.run_until(f.t_end, [&](const vk::Sample& s) {
     stats.add(s);
     vk::write_csv_row(csv, s);
+    if (vtk && accepted++ % f.vtk_every == 0) vtk->add(sim.fields(), {sim.tether_line()});
     if (!f.quiet && s.t >= next_progress - 1e-9) {
       next_progress += f.progress_every;
       print_progress(s, sim.master().stats().rejected, seconds_since(wall0), tty);

@@ -262,6 +262,43 @@ std::vector<Loads> Session::loads() {
   return from_proto(r.loads());
 }
 
+Fields Session::fields() {
+  auto& c = conn();
+  v1::GetLoadsRequest req;
+  req.set_session_id(id_);
+  req.set_panel_fields(true);
+  req.set_wake_geometry(true);
+  auto r = c.call<v1::GetLoadsResponse>("GetLoads", true, [&](auto* ctx, auto* reply) {
+    return c.stub->GetLoads(with_session(ctx, id_), req, reply);
+  });
+  Fields out;
+  out.time = r.time_s();
+  out.step_index = r.step_index();
+  for (const auto& f : r.fields()) {
+    BodyFields b;
+    b.body = f.body();
+    for (const auto& x : f.nodes()) b.nodes.push_back(from_proto(x));
+    for (int i = 0; i + 3 < f.corners_size(); i += 4)
+      b.corners.push_back({f.corners(i), f.corners(i + 1), f.corners(i + 2), f.corners(i + 3)});
+    b.cp.assign(f.cp().begin(), f.cp().end());
+    b.pressure.assign(f.pressure().begin(), f.pressure().end());
+    for (const auto& v : f.velocity()) b.velocity.push_back(from_proto(v));
+    b.doublet.assign(f.doublet().begin(), f.doublet().end());
+    b.source.assign(f.source().begin(), f.source().end());
+    out.bodies.push_back(std::move(b));
+  }
+  for (const auto& w : r.wakes()) {
+    WakeFields k;
+    k.body = w.body();
+    k.slots = static_cast<int>(w.slots());
+    for (const auto& x : w.nodes()) k.nodes.push_back(from_proto(x));
+    k.strength.assign(w.strength().begin(), w.strength().end());
+    k.segment_slots.assign(w.segment_slots().begin(), w.segment_slots().end());
+    out.wakes.push_back(std::move(k));
+  }
+  return out;
+}
+
 std::string Session::save() {
   auto& c = conn();
   v1::SaveStateRequest req;

@@ -9,7 +9,9 @@ set(VORTEXD_PANEL_SOURCES
   src/wing.cpp
   src/sphere.cpp
   src/gmsh.cpp
+  src/atomic_file.cpp
   src/vtk.cpp
+  src/vtk_xml.cpp
   src/wake.cpp
   src/velocity_field.cpp
   src/doublet_tree.cpp

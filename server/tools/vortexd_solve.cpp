@@ -36,6 +36,7 @@
 #include "vortexd/panel/solver.h"
 #include "vortexd/panel/state.h"
 #include "vortexd/panel/vtk.h"
+#include "vortexd/panel/vtk_xml.h"
 #include "vortexd/panel/wake.h"
 #include "vortexd/panel/wing.h"
 
@@ -124,6 +125,7 @@ struct Config {
 
   // Output.
   std::string vtk_dir;
+  bool vtk_legacy = false;
   bool quiet = false;
 };
 
@@ -216,9 +218,11 @@ Output
   stdout: CSV, header "alpha_deg,CL,CD,CY,Cl,Cm,Cn,CDi_trefftz,CL_trefftz", one row per angle.
   stderr: a setup line, then one progress line per angle (panels, iterations, residual,
   seconds), warnings and errors ("vortexd-solve: error: ...").
-  --vtk DIR: DIR/<name>_alpha<A>.vtk (body panels, world frame, cell fields Cp, velocity [m/s],
+  --vtk DIR: DIR/<name>_alpha<A>.vtp (body panels, world frame, cell fields Cp, velocity [m/s],
   doublet [m^2/s], source [m/s], pressure [Pa, p - p_inf]) and, for a lifting body,
-  DIR/<name>_wake_alpha<A>.vtk (wake panels, cell field doublet [m^2/s]); legacy ASCII VTK.
+  DIR/<name>_wake_alpha<A>.vtp (wake panels, cell field doublet [m^2/s]): binary VTK XML
+  PolyData; DIR/<name>.pvd lists them with alpha (deg) as ParaView's time. --vtk-legacy writes
+  legacy ASCII .vtk files of the same content instead (no .pvd).
 
 Exit status
   0 success, 2 usage error (bad flag or value), 1 runtime error (file, geometry, solver).
@@ -240,6 +244,7 @@ struct Setup {
   double speed = 0.0;          ///< m/s
   std::string name;
   std::string vtk_dir;
+  bool vtk_legacy = false;
   bool quiet = false;
 };
 
@@ -380,6 +385,7 @@ Setup make_setup(const Config& c, bool is_mesh) {
   s.options.wake.steady_length = c.wake_length;
   s.options.validate();  // std::invalid_argument naming the field: a usage error
   s.vtk_dir = c.vtk_dir;
+  s.vtk_legacy = c.vtk_legacy;
   s.quiet = c.quiet;
 
   // Geometry last: it is the expensive part and reads files.
@@ -393,10 +399,12 @@ Setup make_setup(const Config& c, bool is_mesh) {
 
 std::vector<double> flatten(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
 
-void write_body_vtk(const std::string& path, const vp::Model& model, const vp::State& state,
-                    const Eigen::VectorXd& cp, const std::string& title) {
-  std::vector<Vector3> points;
-  std::vector<std::array<int, 4>> polygons;
+// The body panels (world frame) with their cell fields.
+vp::PolyData body_polydata(const vp::Model& model, const vp::State& state,
+                           const Eigen::VectorXd& cp) {
+  vp::PolyData d;
+  std::vector<Vector3>& points = d.points;
+  std::vector<std::array<int, 4>>& polygons = d.polygons;
   polygons.reserve(static_cast<std::size_t>(model.panel_count()));
   for (std::size_t b = 0; b < model.bodies().size(); ++b) {
     const vp::Body& body = model.bodies()[b];
@@ -415,21 +423,21 @@ void write_body_vtk(const std::string& path, const vp::Model& model, const vp::S
   std::vector<double> velocity;
   velocity.reserve(3 * state.surface_velocity.size());
   for (const auto& v : state.surface_velocity) velocity.insert(velocity.end(), {v.x(), v.y(), v.z()});
-  const std::vector<vp::VtkField> fields = {
+  d.cell_fields = {
       {"Cp", flatten(cp), 1},
       {"velocity", std::move(velocity), 3},
       {"doublet", flatten(state.doublet), 1},
       {"source", flatten(state.source), 1},
       {"pressure", flatten(state.pressure), 1},
   };
-  vp::write_vtk(path, points, polygons, fields, title);
+  return d;
 }
 
-/// Returns false (and writes nothing) when there is no wake panel.
-bool write_wake_vtk(const std::string& path, const vp::Model& model, const vp::State& state,
-                    const std::string& title) {
-  std::vector<Vector3> points;
-  std::vector<std::array<int, 4>> polygons;
+// The wake panels (no polygons when there is no wake panel).
+vp::PolyData wake_polydata(const vp::Model& model, const vp::State& state) {
+  vp::PolyData d;
+  std::vector<Vector3>& points = d.points;
+  std::vector<std::array<int, 4>>& polygons = d.polygons;
   std::vector<double> strength;
   const auto& topos = model.wakes();
   for (std::size_t w = 0; w < topos.size() && w < state.wakes.size(); ++w) {
@@ -461,9 +469,17 @@ bool write_wake_vtk(const std::string& path, const vp::Model& model, const vp::S
       }
     }
   }
-  if (polygons.empty()) return false;
-  vp::write_vtk(path, points, polygons, {{"doublet", std::move(strength), 1}}, title);
-  return true;
+  d.cell_fields = {{"doublet", std::move(strength), 1}};
+  return d;
+}
+
+// One file: VTK XML (.vtp) or, with legacy, ASCII legacy VTK (.vtk) titled `title`.
+void write_polydata(const std::filesystem::path& stem, const vp::PolyData& d, bool legacy,
+                    const std::string& title) {
+  if (legacy)
+    vp::write_vtk(stem.string() + ".vtk", d.points, d.polygons, d.cell_fields, title);
+  else
+    vp::write_vtp(stem.string() + ".vtp", d);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -492,6 +508,7 @@ int run(const Setup& setup) {
   }
 
   std::filesystem::path vtk_dir;
+  std::vector<vp::PvdEntry> polar;  // the angles' files as a ParaView series
   if (!setup.vtk_dir.empty()) {
     vtk_dir = setup.vtk_dir;
     std::error_code ec;
@@ -520,10 +537,18 @@ int run(const Setup& setup) {
       const Eigen::VectorXd cp = vp::pressure_coefficients(*model, state, setup.options.density);
       const std::string info = format(" at alpha = %g deg, beta = %g deg, V = %g m/s", alpha,
                                       setup.beta, setup.speed);
-      write_body_vtk((vtk_dir / (setup.name + "_" + tag + ".vtk")).string(), *model, state, cp,
+      const std::string body = setup.name + "_" + tag, wake = setup.name + "_wake_" + tag;
+      write_polydata(vtk_dir / body, body_polydata(*model, state, cp), setup.vtk_legacy,
                      "vortexd-solve " + setup.name + info);
-      write_wake_vtk((vtk_dir / (setup.name + "_wake_" + tag + ".vtk")).string(), *model, state,
-                     "vortexd-solve " + setup.name + " wake" + info);
+      const vp::PolyData w = wake_polydata(*model, state);
+      if (!w.polygons.empty())
+        write_polydata(vtk_dir / wake, w, setup.vtk_legacy,
+                       "vortexd-solve " + setup.name + " wake" + info);
+      if (!setup.vtk_legacy) {  // the angles as a series: ParaView's time is alpha, deg
+        polar.push_back({alpha, 0, setup.name, body + ".vtp"});
+        if (!w.polygons.empty()) polar.push_back({alpha, 1, setup.name + " wake", wake + ".vtp"});
+        vp::write_pvd((vtk_dir / (setup.name + ".pvd")).string(), polar);
+      }
     }
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -677,8 +702,12 @@ void add_solver_flags(CLI::App& app, Config& c) {
 
 void add_output_flags(CLI::App& app, Config& c) {
   const std::string g_out = "Output";
-  app.add_option("--vtk", c.vtk_dir, "Write VTK files of every angle into DIR (created if needed)")
+  app.add_option("--vtk", c.vtk_dir,
+                 "Write VTK XML files (.vtp) of every angle and <name>.pvd into DIR (created if "
+                 "needed)")
       ->type_name("DIR")->group(g_out);
+  app.add_flag("--vtk-legacy", c.vtk_legacy, "With --vtk: legacy ASCII .vtk files instead")
+      ->group(g_out);
   app.add_option("--name", c.name, "Name of the body and of the VTK files (default: wing, or "
                  "the mesh file's stem)")->type_name("NAME")
       ->group(g_out);

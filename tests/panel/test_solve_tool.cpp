@@ -224,9 +224,36 @@ TEST_F(SolveTool, SideslipIsMirrorSymmetric) {
   EXPECT_NEAR(plus[0].Cn, -minus[0].Cn, 1e-7);
 }
 
+// VTK XML by default: a .vtp per angle and part, and the .pvd listing them with alpha as the time
+// (ParaView opens it as a series: tests/vtk runs ParaView on it).
+TEST_F(SolveTool, VtkXmlFilesAndAPolarCollectionAreWritten) {
+  const fs::path out = dir_ / "vtkxml";
+  const ToolRun r = run(kSmallWing + " --alpha 0:2:2 --vtk '" + out.string() + "'");
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const std::string a : {"0", "2"}) {
+    for (const std::string stem : {"wing_alpha", "wing_wake_alpha"}) {
+      const fs::path f = out / (stem + a + ".vtp");
+      ASSERT_TRUE(fs::exists(f)) << f;
+      const std::string x = slurp(f);
+      EXPECT_EQ(x.rfind("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\"", 0), 0u) << f;
+      EXPECT_NE(x.find(stem == "wing_alpha" ? "NumberOfPolys=\"176\"" : "NumberOfPolys=\"10\""),
+                std::string::npos)
+          << f;
+      EXPECT_NE(x.find("<AppendedData encoding=\"raw\">"), std::string::npos);
+    }
+  }
+  const std::string pvd = slurp(out / "wing.pvd");
+  EXPECT_NE(pvd.find("<DataSet timestep=\"0\" part=\"0\" name=\"wing\" file=\"wing_alpha0.vtp\"/>"),
+            std::string::npos)
+      << pvd;
+  EXPECT_NE(pvd.find("<DataSet timestep=\"2\" part=\"1\" name=\"wing wake\" file=\"wing_wake_alpha2.vtp\"/>"),
+            std::string::npos)
+      << pvd;
+}
+
 TEST_F(SolveTool, VtkFilesAreWrittenPerAngleIntoANewDirectory) {
   const fs::path out = dir_ / "vtk" / "nested";
-  const ToolRun r = run(kSmallWing + " --alpha 0:2:2 --vtk '" + out.string() + "'");
+  const ToolRun r = run(kSmallWing + " --alpha 0:2:2 --vtk-legacy --vtk '" + out.string() + "'");
   ASSERT_EQ(r.status, 0) << r.err;
   ASSERT_EQ(parse_csv(r).size(), 2u);
   for (const std::string a : {"0", "2"}) {
@@ -270,8 +297,8 @@ TEST_F(SolveTool, ClosedGmshCubeIsNonLiftingAndSymmetric) {
   // Missing reference values default to 1 with a warning; the body file (named after the
   // mesh) is written, and no wake file since there is no wake.
   EXPECT_NE(r.err.find("warning"), std::string::npos) << r.err;
-  EXPECT_TRUE(fs::exists(dir_ / "vtk" / "cube_alpha0.vtk"));
-  EXPECT_FALSE(fs::exists(dir_ / "vtk" / "cube_wake_alpha0.vtk"));
+  EXPECT_TRUE(fs::exists(dir_ / "vtk" / "cube_alpha0.vtp"));
+  EXPECT_FALSE(fs::exists(dir_ / "vtk" / "cube_wake_alpha0.vtp"));
 
   // With reference values given, no warning. At incidence too, a closed non-lifting body in
   // steady potential flow feels no force (d'Alembert), and the cube's symmetry leaves no moment.

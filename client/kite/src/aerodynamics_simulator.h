@@ -54,6 +54,7 @@ class AerodynamicsSimulator final : public cosim::Simulator {
 
   const State& current() const { return state_; }
   const client::Session& session() const { return session_; }
+  client::Session& session() { return session_; }
 
   /// The step index / RestoreState(before_step) (client::Error on an RPC failure) and a copy
   /// of State.

@@ -215,6 +215,18 @@ double Cosimulation::time() const { return parts_->master.time(); }
 const cosim::Master& Cosimulation::master() const { return parts_->master; }
 const std::string& Cosimulation::session_id() const { return parts_->aero.session().id(); }
 
+client::Fields Cosimulation::fields() { return parts_->aero.session().fields(); }
+
+client::Polyline Cosimulation::tether_line() const {
+  const Eigen::VectorXd& y = state();
+  const tether::Tether& t = system_->tether();
+  client::Polyline line{"tether", {}, {}};
+  for (int i = 0; i <= t.segments(); ++i) line.points.push_back(t.position(y, i));
+  const Eigen::VectorXd tension = t.tensions(y);
+  line.segment_fields.push_back({"tension", {tension.data(), tension.data() + tension.size()}, 1});
+  return line;
+}
+
 Sample Cosimulation::sample() const {
   const Eigen::VectorXd& y = state();
   const tether::KiteSystem& sys = *system_;

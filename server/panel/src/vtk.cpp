@@ -1,5 +1,7 @@
 #include "vortexd/panel/vtk.h"
 
+#include "atomic_file.h"
+
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -7,7 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
+#include <sstream>
 #include <set>
 #include <stdexcept>
 #include <system_error>
@@ -19,7 +21,7 @@ namespace {
 // Writes numbers as printf("%.9g") would, without depending on the C locale.
 class NumberWriter {
  public:
-  explicit NumberWriter(std::ofstream& out) : out_(out) {}
+  explicit NumberWriter(std::ostream& out) : out_(out) {}
 
   void real(double v) {
     if (!std::isfinite(v)) v = 0.0;  // counted beforehand
@@ -32,7 +34,7 @@ class NumberWriter {
   }
 
  private:
-  std::ofstream& out_;
+  std::ostream& out_;
   char buf_[64];
 };
 
@@ -112,15 +114,8 @@ std::size_t write_vtk(const std::string& path, const std::vector<Eigen::Vector3d
   check_input(points, polygons, cell_fields);
   const std::size_t non_finite = count_non_finite(points, cell_fields);
 
-  const std::string tmp = path + ".tmp";
-  std::error_code ec;
+  std::ostringstream out;
   {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      const int err = errno;
-      throw std::runtime_error("cannot write VTK file '" + path + "': cannot create '" + tmp +
-                               "': " + std::strerror(err));
-    }
     NumberWriter w(out);
     out << "# vtk DataFile Version 3.0\n" << title_line(title, non_finite) << "\nASCII\n"
         << "DATASET POLYDATA\n";
@@ -167,27 +162,8 @@ std::size_t write_vtk(const std::string& path, const std::vector<Eigen::Vector3d
         }
       }
     }
-    out.flush();
-    if (!out) {
-      out.close();
-      std::filesystem::remove(tmp, ec);
-      throw std::runtime_error("cannot write VTK file '" + path + "': write to '" + tmp +
-                               "' failed");
-    }
-    out.close();
-    if (!out) {
-      std::filesystem::remove(tmp, ec);
-      throw std::runtime_error("cannot write VTK file '" + path + "': closing '" + tmp +
-                               "' failed");
-    }
   }
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw std::runtime_error("cannot write VTK file '" + path + "': renaming '" + tmp +
-                             "' failed: " + ec.message());
-  }
+  detail::write_file_atomically(path, out.view(), "VTK file");
   return non_finite;
 }
 

@@ -30,6 +30,7 @@
 //   client_key for mutual TLS (both or neither: else std::invalid_argument from Client()).
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <map>
@@ -106,6 +107,36 @@ struct Loads {
   double CL = 0, CD = 0, CY = 0, Cl = 0, Cm = 0, Cn = 0, CL_trefftz = 0, CDi_trefftz = 0;
 };
 
+/// One body's panels and per-panel results (GetLoads with panel_fields), world frame W.
+struct BodyFields {
+  std::string body;
+  std::vector<Eigen::Vector3d> nodes;       ///< m, all surfaces' nodes
+  std::vector<std::array<int, 4>> corners;  ///< per panel; [3] == -1 for a triangle
+  std::vector<double> cp, pressure;         ///< -, Pa (p - p_inf)
+  std::vector<Eigen::Vector3d> velocity;    ///< fluid velocity relative to the panel, m/s
+  std::vector<double> doublet, source;      ///< mu m^2/s, sigma m/s
+};
+
+/// One body's wake sheet (GetLoads with wake_geometry), world frame W: (rows + 1) x slots nodes
+/// row-major (row 0 on the trailing edge), rows x segments strengths, segment s joining slots
+/// segment_slots[2 s] and [2 s + 1]. Empty before the first step.
+struct WakeFields {
+  std::string body;
+  int slots = 0;
+  std::vector<Eigen::Vector3d> nodes;  ///< m
+  std::vector<double> strength;        ///< doublet strength (= circulation), m^2/s
+  std::vector<int> segment_slots;
+  int rows() const { return slots == 0 ? 0 : static_cast<int>(nodes.size()) / slots - 1; }
+};
+
+/// A session's surfaces and wakes at one time (Session::fields).
+struct Fields {
+  double time = 0;               ///< s
+  std::uint64_t step_index = 0;
+  std::vector<BodyFields> bodies;
+  std::vector<WakeFields> wakes;
+};
+
 struct StepResult {
   double time = 0;               ///< s, after the step
   std::uint64_t step_index = 0;  ///< after the step
@@ -151,6 +182,9 @@ class Session {
                           const std::optional<Eigen::Vector3d>& wind = std::nullopt);
   /// Current loads (GetLoads).
   std::vector<Loads> loads();
+  /// The panels with their results and the wakes (GetLoads with panel_fields and
+  /// wake_geometry), for output such as ParaView time series (vtk_series.h). Retried.
+  Fields fields();
   /// SaveState: returns the checkpoint id. Not retried.
   std::string save();
   /// RestoreState; re-reads time and step index from the server's answer.

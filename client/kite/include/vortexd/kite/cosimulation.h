@@ -93,6 +93,7 @@
 #include <Eigen/Core>
 
 #include "vortexd/client/client.h"
+#include "vortexd/client/vtk_series.h"
 #include "vortexd/cosim/master.h"
 #include "vortexd/kite/controller.h"
 #include "vortexd/kite/geometry.h"
@@ -212,6 +213,11 @@ class Cosimulation {
 
   /// The sample of the current state (as after the last accepted step).
   Sample sample() const;
+  /// The session's panels, results and wake now (client::Session::fields), world frame W.
+  client::Fields fields();
+  /// The tether now as a polyline from the anchor (node 0) to the kite (node N), W, m, with
+  /// the cell array "tension" (T_eff per segment, N).
+  client::Polyline tether_line() const;
   /// One accepted step.
   Sample advance();
   /// Advance to t_end; on_sample after every accepted step.
