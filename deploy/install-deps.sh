@@ -20,6 +20,8 @@ packages=(
   curl
   # the raw HTTP/2 attacker of tests/security/test_starvation.py
   python3-h2
+  # ParaView reading the VTK time series (tests/vtk) and rendering the README's frame
+  paraview python3-paraview xvfb xauth
 )
 
 missing=()

@@ -30,7 +30,7 @@ add_test(NAME Python.Install
 set_tests_properties(Python.Install PROPERTIES FIXTURES_SETUP vortexd_python TIMEOUT 300
                      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 
-foreach(module stubs client errors retry bit_identity cosim examples security)
+foreach(module stubs client errors retry bit_identity cosim examples security vtk)
   add_test(NAME Python.${module}
            COMMAND ${VORTEXD_PYTHON} -m pytest -p no:cacheprovider -q -rs
                    ${CMAKE_CURRENT_SOURCE_DIR}/test_${module}.py)
