@@ -122,6 +122,18 @@ NOT_RUN = {
     "deploy/lint.sh": "CI's lint stage, run by .ci/run: what it checks depends on the git history "
                       "(the lines changed since a base), not on this build",
     ".ci/run": "CI itself (deploy/test.sh, which runs this test, then the sanitizer stages)",
+    "build/release/bin/vortexd-kite --time 12 --vtk kite-vtk --vtk-every 200 --no-plots":
+        "run by Vtk.ParaViewReadsTheTimeSeries with --time 1.5 (a 12 s flight takes 10 s more), "
+        "whose series ParaView then checks",
+    "xvfb-run -a pvpython client/kite/render_frame.py kite-vtk/flight.pvd kite-frame.png "
+    "--time 11.4":
+        "run by Vtk.ParaViewReadsTheTimeSeries on its 1.5 s series (without --time: the last "
+        "frame), which checks that the PNG is written",
+    "vortexd-kite --vtk DIR --vtk-every N": "prose (DIR, N: the flags' arguments); "
+                                            "Vtk.ParaViewReadsTheTimeSeries runs it",
+    "vortexd-solve --vtk DIR": "prose (DIR: the flag's argument); Vtk.ParaViewReadsTheTimeSeries "
+                               "runs it and SolveTool.VtkXmlFilesAndAPolarCollectionAreWritten "
+                               "checks the files",
     "build/release/bin/vortexd-kite": "without flags a 60 s flight: the main job, run by "
                                       "Readme.MainJob through deploy/run.sh with a short --time",
     "vortexd-kite --time 60": "the main job's flight for a timing figure (a minute or more); "

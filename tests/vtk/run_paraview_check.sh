@@ -2,7 +2,8 @@
 # Opens vortexd's ParaView output in ParaView itself (Debian's pvpython, under xvfb-run):
 # the kite flight series of vortexd-kite --vtk, the polar of vortexd-solve --vtk and a series
 # written by the Python client (vortexd.vtk); check_paraview.py checks the time steps, the
-# blocks and their arrays, and renders the kite's last frame to PNG.
+# blocks and their arrays, and renders the kite's last frame to PNG; client/kite/render_frame.py
+# (the README's picture) renders the same series.
 #
 # Usage: run_paraview_check.sh BIN_DIR PYTHON_SITE WORK_DIR
 # pvpython can lose the race for its X server on a loaded machine: a run that fails without
@@ -19,10 +20,12 @@ rm -rf "$work" && mkdir -p "$work"
 PYTHONPATH="$site" /usr/bin/python3 "$here/python_series.py" --daemon "$bin/vortexd" \
   --out "$work/python"
 
+# pvpython SCRIPT ARGS..., retried as above.
 check() {
-  local log=$work/check.log
+  local log=$work/check.log script=$here/check_paraview.py
+  [ "$1" = "--script" ] && { script=$2; shift 2; }
   for attempt in 1 2 3; do
-    if xvfb-run -a pvpython "$here/check_paraview.py" "$@" > "$log" 2>&1; then
+    if xvfb-run -a pvpython "$script" "$@" > "$log" 2>&1; then
       cat "$log"
       return 0
     fi
@@ -43,4 +46,7 @@ check "$work/polar/wing.pvd" --parts "wing,wing wake" \
   --cell-arrays "wing=Cp,pressure,doublet,source,velocity:3" --cell-arrays "wing wake=doublet"
 check "$work/python/wing.pvd" --parts "wing,wing wake" \
   --cell-arrays "wing=Cp,pressure,doublet,source,velocity:3" --cell-arrays "wing wake=doublet"
+# The README's picture: client/kite/render_frame.py on the kite series.
+check --script "$here/../../client/kite/render_frame.py" "$work/kite/flight.pvd" "$work/frame.png"
+[ -s "$work/frame.png" ] || { echo "run_paraview_check: render_frame.py wrote no PNG"; exit 1; }
 echo "run_paraview_check: OK"
