@@ -1,8 +1,17 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages vortexd needs to build, test and run. Idempotent: packages
 # already present are left alone, and apt-get is only called when something is missing.
+# Usage: install-deps.sh [--build]: with --build only what compiling the daemon without tests
+# and benchmarks needs (the container image's build stage, deploy/docker/Dockerfile); without,
+# everything the tests and the tools use as well.
 set -euo pipefail
 
+build_packages=(
+  build-essential cmake ninja-build pkg-config
+  libeigen3-dev
+  libgrpc++-dev libgrpc-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
+  libsundials-dev libcli11-dev libspdlog-dev nlohmann-json3-dev libsleef-dev libsqlite3-dev
+)
 packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
@@ -23,6 +32,13 @@ packages=(
   # ParaView reading the VTK time series (tests/vtk) and rendering the README's frame
   paraview python3-paraview xvfb xauth
 )
+
+if [ "${1:-}" = "--build" ]; then
+  packages=("${build_packages[@]}")
+elif [ $# -gt 0 ]; then
+  echo "install-deps: unknown argument '$1' (usage: install-deps.sh [--build])" >&2
+  exit 2
+fi
 
 missing=()
 for p in "${packages[@]}"; do

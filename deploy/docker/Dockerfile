@@ -12,10 +12,10 @@ FROM debian:bookworm AS build
 ARG VORTEXD_MARCH=x86-64-v3
 WORKDIR /src
 COPY deploy/install-deps.sh deploy/install-deps.sh
-RUN bash deploy/install-deps.sh && rm -rf /var/lib/apt/lists/*
+RUN bash deploy/install-deps.sh --build && rm -rf /var/lib/apt/lists/*
 COPY . .
-RUN cmake --preset release -G Ninja -DVORTEXD_MARCH="${VORTEXD_MARCH}" -DVORTEXD_BUILD_BENCHMARKS=OFF \
-    && bash deploy/build.sh \
+RUN cmake --preset release -G Ninja -DVORTEXD_MARCH="${VORTEXD_MARCH}" -DVORTEXD_BUILD_BENCHMARKS=OFF -DVORTEXD_BUILD_TESTS=OFF \
+    && cmake --build --preset release --target vortexd vortexd-health \
     && strip build/release/bin/vortexd build/release/bin/vortexd-health
 
 # ---- runtime: the shared libraries only, an unprivileged user, the data volume -----------------

@@ -34,6 +34,20 @@ if(TARGET vortexd AND TARGET vortexd-health)
   set_tests_properties(Deploy.Dockerfile PROPERTIES TIMEOUT 60)
 endif()
 
+# The container image built and run for real (issue 18): deploy/docker/build-local.sh (buildah on
+# a Debian base made by mmdebstrap, 3.4 min on 2 cores: the image's build stage compiles
+# the daemon from scratch) and tests/deploy/run_image.sh (about 3 s). Too long for CI's budget,
+# so off by default: -DVORTEXD_TEST_CONTAINER=ON registers it where buildah and mmdebstrap are
+# installed (root needed).
+option(VORTEXD_TEST_CONTAINER "Build and run the container image with buildah in CTest" OFF)
+find_program(VORTEXD_BUILDAH buildah)
+find_program(VORTEXD_MMDEBSTRAP mmdebstrap)
+if(VORTEXD_TEST_CONTAINER AND VORTEXD_BUILDAH AND VORTEXD_MMDEBSTRAP AND TARGET vortexd-health)
+  add_test(NAME Deploy.ContainerImage
+           COMMAND bash -c "'${PROJECT_SOURCE_DIR}/deploy/docker/build-local.sh' && '${_here}/run_image.sh' '$<TARGET_FILE_DIR:vortexd-health>'")
+  set_tests_properties(Deploy.ContainerImage PROPERTIES TIMEOUT 2400 RUN_SERIAL TRUE)
+endif()
+
 # The Kubernetes manifests, statically (no cluster in CI). kubectl is optional (Debian 12's
 # kubernetes-client is 1.20): when found, its `kubectl kustomize` rendering is validated too.
 set(_kubectl_args "")

@@ -5,7 +5,8 @@
 
 Parses the Dockerfile (comments, line continuations, exec/shell forms) and checks:
 1. Multi-stage: every FROM is debian:bookworm[-slim] and named; the build stage runs
-   deploy/install-deps.sh and deploy/build.sh after copying the sources.
+   deploy/install-deps.sh --build and builds the daemon with the release preset after copying
+   the sources (tests/deploy/run_image.sh builds and runs the image for real with buildah).
 2. Every COPY source from the context exists and is not excluded by .dockerignore; the sources
    the build needs (CMake files, proto, server, ...) are not excluded, build/ and .git are.
 3. Every COPY --from=build source is a path the build produces (checked in --build-dir).
@@ -135,7 +136,10 @@ def validate(text, build_dir, patterns):
     build, runtime = st[0], st[-1]
     runs = [arg for w, arg in build["ins"] if w == "RUN"]
     check(any("deploy/install-deps.sh" in r for r in runs), "the build stage runs deploy/install-deps.sh")
-    check(any("deploy/build.sh" in r for r in runs), "the build stage runs deploy/build.sh")
+    check(any("deploy/install-deps.sh --build" in r for r in runs),
+          "the build stage installs the build dependencies only (install-deps.sh --build)")
+    check(any("cmake --build --preset release" in r and "vortexd" in r for r in runs),
+          "the build stage builds the daemon with the release preset")
     workdir = next((arg for w, arg in build["ins"] if w == "WORKDIR"), "/")
 
     copied = {}  # destination in runtime -> source

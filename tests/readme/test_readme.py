@@ -147,6 +147,11 @@ NOT_RUN = {
     "bash deploy/build.sh && sudo bash deploy/systemd/install.sh":
         "installs a systemd unit and /usr/local/bin/vortexd as root and starts it; "
         "Deploy.SystemdUnit and Deploy.SystemdNotify check the unit and its notify protocol",
+    "bash deploy/docker/build-local.sh":
+        "builds the container image with buildah (3.4 min and more: it compiles the daemon from "
+        "scratch), too long for CI; Deploy.ContainerImage runs it with -DVORTEXD_TEST_CONTAINER=ON",
+    "bash tests/deploy/run_image.sh build/release/bin":
+        "needs the image of deploy/docker/build-local.sh; Deploy.ContainerImage runs it",
     "docker build -f deploy/docker/Dockerfile -t vortexd .":
         "needs a Docker daemon, which CI does not have; Deploy.Dockerfile checks the Dockerfile",
     "kubectl apply -k deploy/k8s/base":

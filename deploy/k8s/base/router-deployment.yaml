@@ -25,7 +25,10 @@ spec:
           type: RuntimeDefault
       containers:
         - name: nginx
-          image: nginxinc/nginx-unprivileged:1.27
+          # The nginx version the router's tests run (Debian 12's nginx 1.22.1: Deploy.MultiReplica
+          # routes through it, Deploy.K8sManifests loads this ConfigMap's config with it); the
+          # image itself cannot be pulled and run here (no registry).
+          image: nginxinc/nginx-unprivileged:1.22.1
           imagePullPolicy: IfNotPresent
           ports:
             - name: grpc
