@@ -32,18 +32,18 @@ panel::PolyData wake(const WakeFields& w) {
   const int rows = w.rows(), nseg = static_cast<int>(w.segment_slots.size() / 2);
   if (w.slots <= 0 || w.nodes.size() != static_cast<std::size_t>(rows + 1) * w.slots ||
       w.strength.size() != static_cast<std::size_t>(rows) * nseg)
-    throw std::invalid_argument("VtkSeries: the wake of body '" + w.body + "' has " +
-                                std::to_string(w.nodes.size()) + " nodes of " +
-                                std::to_string(w.slots) + " slots and " +
-                                std::to_string(w.strength.size()) + " strengths for " +
-                                std::to_string(nseg) + " segments");
+    throw std::invalid_argument(
+        "VtkSeries: the wake of body '" + w.body + "' has " + std::to_string(w.nodes.size()) +
+        " nodes of " + std::to_string(w.slots) + " slots and " + std::to_string(w.strength.size()) +
+        " strengths for " + std::to_string(nseg) + " segments");
   panel::PolyData d;
   d.points = w.nodes;
   for (int r = 0; r < rows; ++r)
     for (int s = 0; s < nseg; ++s) {
-      const int a = w.segment_slots[2 * s], b = w.segment_slots[2 * s + 1];
-      d.polygons.push_back({r * w.slots + b, r * w.slots + a, (r + 1) * w.slots + a,
-                            (r + 1) * w.slots + b});
+      const auto k = static_cast<std::size_t>(s);
+      const int a = w.segment_slots[2 * k], b = w.segment_slots[2 * k + 1];
+      d.polygons.push_back(
+          {r * w.slots + b, r * w.slots + a, (r + 1) * w.slots + a, (r + 1) * w.slots + b});
     }
   d.cell_fields = {scalar("doublet", w.strength)};
   return d;
@@ -59,7 +59,8 @@ panel::PolyData polyline(const Polyline& l) {
 
 }  // namespace
 
-VtkSeries::VtkSeries(std::string dir, std::string name) : dir_(std::move(dir)), name_(std::move(name)) {
+VtkSeries::VtkSeries(std::string dir, std::string name)
+    : dir_(std::move(dir)), name_(std::move(name)) {
   std::error_code ec;
   std::filesystem::create_directories(dir_, ec);
   if (ec) throw std::runtime_error("VtkSeries: cannot create '" + dir_ + "': " + ec.message());
@@ -77,8 +78,7 @@ int VtkSeries::add(const Fields& fields, const std::vector<Polyline>& lines) {
   for (const Polyline& l : lines) parts.push_back({l.name, polyline(l)});
   const int frame = frames_;
   for (std::size_t p = 0; p < parts.size(); ++p) {
-    const std::string file =
-        name_ + "_" + std::to_string(frame) + "_" + std::to_string(p) + ".vtp";
+    const std::string file = name_ + "_" + std::to_string(frame) + "_" + std::to_string(p) + ".vtp";
     panel::write_vtp(dir_ + "/" + file, parts[p].data);
     entries_.push_back({fields.time, static_cast<int>(p), parts[p].name, file});
   }

@@ -476,10 +476,8 @@ vp::PolyData wake_polydata(const vp::Model& model, const vp::State& state) {
 // One file: VTK XML (.vtp) or, with legacy, ASCII legacy VTK (.vtk) titled `title`.
 void write_polydata(const std::filesystem::path& stem, const vp::PolyData& d, bool legacy,
                     const std::string& title) {
-  if (legacy)
-    vp::write_vtk(stem.string() + ".vtk", d.points, d.polygons, d.cell_fields, title);
-  else
-    vp::write_vtp(stem.string() + ".vtp", d);
+  if (legacy) vp::write_vtk(stem.string() + ".vtk", d.points, d.polygons, d.cell_fields, title);
+  else vp::write_vtp(stem.string() + ".vtp", d);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -705,7 +703,8 @@ void add_output_flags(CLI::App& app, Config& c) {
   app.add_option("--vtk", c.vtk_dir,
                  "Write VTK XML files (.vtp) of every angle and <name>.pvd into DIR (created if "
                  "needed)")
-      ->type_name("DIR")->group(g_out);
+      ->type_name("DIR")
+      ->group(g_out);
   app.add_flag("--vtk-legacy", c.vtk_legacy, "With --vtk: legacy ASCII .vtk files instead")
       ->group(g_out);
   app.add_option("--name", c.name, "Name of the body and of the VTK files (default: wing, or "

@@ -241,14 +241,14 @@ TEST(Master, OptionsValidation) {
 
 // y' is reported as 1 but every step moves y by 2 h: no step is ever linear enough.
 class NeverLinear : public Simulator {
-public:
+ public:
   void save() override { saved_ = y_; }
   void restore() override { y_ = saved_; }
   void step(double, double h) override { y_ += 2.0 * h; }
   Eigen::VectorXd state() const override { return Eigen::VectorXd::Constant(1, y_); }
   Eigen::VectorXd derivative() const override { return Eigen::VectorXd::Constant(1, 1.0); }
 
-private:
+ private:
   double y_ = 0.0, saved_ = 0.0;
 };
 

@@ -159,8 +159,7 @@ TEST(Durability, RecordLayoutMatchesEngineTypes) {
   EXPECT_EQ(sizeof(vortexd::panel::WakeState), 64u) << "panel::WakeState changed: update record.cpp";
   EXPECT_EQ(sizeof(vortexd::panel::BodyLoads), 264u) << "panel::BodyLoads changed: update record.cpp";
   EXPECT_EQ(sizeof(vortexd::panel::SolveSummary), 96u) << "panel::SolveSummary changed: update record.cpp";
-  EXPECT_EQ(sizeof(session::SessionSnapshot), 440u)
-      << "SessionSnapshot changed: update record.cpp";
+  EXPECT_EQ(sizeof(session::SessionSnapshot), 440u) << "SessionSnapshot changed: update record.cpp";
 }
 
 TEST(Durability, RecordRoundTripIsBitIdenticalAndEveryCorruptionIsDataLoss) {
@@ -764,8 +763,7 @@ TEST(Durability, FormatVersion1StoreContinuesAsAFreshReplay) {
   const auto fit_state_old = split(rest_old), fit_state_new = split(rest_new);
   const auto fit_last_old = split(last_old), fit_last_new = split(last_new);
   ASSERT_EQ(rest_old.wakes_size(), rest_new.wakes_size());
-  for (int w = 0; w < rest_old.wakes_size(); ++w)
-    EXPECT_GT(rest_old.wakes(w).strength_size(), 0);
+  for (int w = 0; w < rest_old.wakes_size(); ++w) EXPECT_GT(rest_old.wakes(w).strength_size(), 0);
   rest_old.clear_wakes();
   rest_new.clear_wakes();
   ASSERT_EQ(rest_old.fields_size(), rest_new.fields_size());

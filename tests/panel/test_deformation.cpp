@@ -169,8 +169,10 @@ TEST(Deformation, SecondOrderDphiDtHasASecondOrderTimeError) {
       err.push_back((p - reference).cwiseAbs().maxCoeff() / reference.cwiseAbs().maxCoeff());
     }
     const double order_1 = std::log2(err[0] / err[1]), order_2 = std::log2(err[1] / err[2]);
-    std::printf("time_order %d: pressure error %.2e / %.2e / %.2e at dt = 10 / 5 / 2.5 ms "
-                "(observed order %.2f, %.2f)\n", order, err[0], err[1], err[2], order_1, order_2);
+    std::printf(
+        "time_order %d: pressure error %.2e / %.2e / %.2e at dt = 10 / 5 / 2.5 ms "
+        "(observed order %.2f, %.2f)\n",
+        order, err[0], err[1], err[2], order_1, order_2);
     EXPECT_GT(order_2, order - 0.3);
     EXPECT_LT(order_2, order + 0.5);
   }

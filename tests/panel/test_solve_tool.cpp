@@ -246,8 +246,10 @@ TEST_F(SolveTool, VtkXmlFilesAndAPolarCollectionAreWritten) {
   EXPECT_NE(pvd.find("<DataSet timestep=\"0\" part=\"0\" name=\"wing\" file=\"wing_alpha0.vtp\"/>"),
             std::string::npos)
       << pvd;
-  EXPECT_NE(pvd.find("<DataSet timestep=\"2\" part=\"1\" name=\"wing wake\" file=\"wing_wake_alpha2.vtp\"/>"),
-            std::string::npos)
+  EXPECT_NE(
+      pvd.find(
+          "<DataSet timestep=\"2\" part=\"1\" name=\"wing wake\" file=\"wing_wake_alpha2.vtp\"/>"),
+      std::string::npos)
       << pvd;
 }
 

@@ -117,8 +117,7 @@ World build_world(const Context& ctx, const State& state) {
 
 double shed_weight(int r, int m) { return 1.0 - (r - 0.5) / m; }
 
-WakePanels collect_wake(const Context& ctx, const State& state,
-                        const std::vector<int>* shed_rows) {
+WakePanels collect_wake(const Context& ctx, const State& state, const std::vector<int>* shed_rows) {
   WakePanels out;
   struct Row {
     std::size_t wake;

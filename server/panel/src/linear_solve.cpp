@@ -41,8 +41,8 @@ Iteration bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const Eigen::Ve
     out.converged = true;
     return out;
   }
-  const double tol2 =
-      ctx.options.solver.tolerance * ctx.options.solver.tolerance * std::max(b2, reference * reference);
+  const double tol2 = ctx.options.solver.tolerance * ctx.options.solver.tolerance *
+                      std::max(b2, reference * reference);
   const double eps2 = Eigen::NumTraits<double>::epsilon() * Eigen::NumTraits<double>::epsilon();
   Eigen::VectorXd r(n), v = Eigen::VectorXd::Zero(n), p = Eigen::VectorXd::Zero(n), y, z, s, t;
   multiply(A, x, r, threads);
@@ -98,8 +98,7 @@ void run_block_lu_bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const E
   if (remesh_rhs.size() && remesh_rhs.norm() > 0) {
     out->correction = Eigen::VectorXd::Zero(n);
     const Iteration ic = bicgstab(ctx, A, remesh_rhs, M, out->correction, rhs.norm());
-    if (!ic.converged)
-      out->correction.setZero(n);
+    if (!ic.converged) out->correction.setZero(n);
   }
 }
 
@@ -124,8 +123,8 @@ void run_diagonal_bicgstab(const Context& ctx, const Eigen::MatrixXd& A, const E
   }
   if (remesh_rhs.size() && remesh_rhs.norm() > 0) {
     // As accurate in absolute terms as mu (Eigen's tolerance is relative to the rhs).
-    solver.setTolerance(std::min(1.0, ctx.options.solver.tolerance *
-                                          std::max(1.0, rhs.norm() / remesh_rhs.norm())));
+    solver.setTolerance(std::min(
+        1.0, ctx.options.solver.tolerance * std::max(1.0, rhs.norm() / remesh_rhs.norm())));
     out->correction = solver.solve(remesh_rhs);
     if (solver.info() != Eigen::Success) out->correction.setZero(n);
   }

@@ -473,8 +473,7 @@ SolveSummary Solver::step(Workspace& workspace, State& state, double dt,
   // 4. Solve at t + dt.
   const bool has_previous = state.solved && state.doublet.size() == model_->panel_count();
   const Eigen::VectorXd previous = has_previous ? state.doublet : Eigen::VectorXd();
-  SolveSummary summary =
-      solve(ctx, next, has_previous ? &previous : nullptr, dt, &change, &shed);
+  SolveSummary summary = solve(ctx, next, has_previous ? &previous : nullptr, dt, &change, &shed);
   throw_if_failed(summary);
   poll();
   summary.wake_seconds = wake_seconds;

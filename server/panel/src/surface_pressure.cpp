@@ -20,10 +20,8 @@ DoubletRate doublet_rate(const Eigen::VectorXd& mu, const Eigen::VectorXd* previ
     // exact for quadratics in time.
     const double w = dt / before_dt;
     const double a0 = (1.0 + 2.0 * w) / (1.0 + w), a1 = 1.0 + w, a2 = w * w / (1.0 + w);
-    if (corrected)
-      out.rate = (a0 * mu - a1 * out.carried + a2 * (before + correction)) / dt;
-    else
-      out.rate = (a0 * mu - a1 * out.carried + a2 * before) / dt;
+    if (corrected) out.rate = (a0 * mu - a1 * out.carried + a2 * (before + correction)) / dt;
+    else out.rate = (a0 * mu - a1 * out.carried + a2 * before) / dt;
   } else {
     out.rate = (mu - out.carried) / dt;
   }

@@ -9,8 +9,8 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <sstream>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 #include <system_error>
 

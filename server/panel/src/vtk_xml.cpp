@@ -25,7 +25,8 @@ std::string number(double v) {
 }
 
 void check_name(const std::string& name, const char* kind, std::set<std::string>& seen) {
-  if (name.empty()) throw std::invalid_argument(std::string("write_vtp: a ") + kind + " field has an empty name");
+  if (name.empty())
+    throw std::invalid_argument(std::string("write_vtp: a ") + kind + " field has an empty name");
   if (name.find_first_of("<&\"") != std::string::npos)
     throw std::invalid_argument(std::string("write_vtp: ") + kind + " field name '" + name +
                                 "' contains '<', '&' or '\"'");
@@ -45,9 +46,10 @@ void check_fields(const std::vector<VtkField>& fields, std::size_t count, const 
     const std::size_t expected = count * static_cast<std::size_t>(f.components);
     if (f.values.size() != expected)
       throw std::invalid_argument("write_vtp: " + std::string(kind) + " field '" + f.name +
-                                  "' has " + std::to_string(f.values.size()) + " values, expected " +
-                                  std::to_string(expected) + " (" + std::to_string(count) + " " +
-                                  kind + "s x " + std::to_string(f.components) + " components)");
+                                  "' has " + std::to_string(f.values.size()) +
+                                  " values, expected " + std::to_string(expected) + " (" +
+                                  std::to_string(count) + " " + kind + "s x " +
+                                  std::to_string(f.components) + " components)");
   }
 }
 
@@ -60,16 +62,18 @@ void check(const PolyData& d) {
                                   std::to_string(d.lines[i].size()) + " points, at least 2 needed");
     for (int p : d.lines[i])
       if (!in_range(p))
-        throw std::invalid_argument("write_vtp: polyline " + std::to_string(i) + " refers to point " +
-                                    std::to_string(p) + ", outside [0, " + std::to_string(np) + ")");
+        throw std::invalid_argument("write_vtp: polyline " + std::to_string(i) +
+                                    " refers to point " + std::to_string(p) + ", outside [0, " +
+                                    std::to_string(np) + ")");
   }
   for (std::size_t i = 0; i < d.polygons.size(); ++i)
     for (int k = 0; k < 4; ++k) {
       const int p = d.polygons[i][k];
       if (k == 3 && p == -1) break;
       if (!in_range(p))
-        throw std::invalid_argument("write_vtp: polygon " + std::to_string(i) + " refers to point " +
-                                    std::to_string(p) + ", outside [0, " + std::to_string(np) + ")");
+        throw std::invalid_argument("write_vtp: polygon " + std::to_string(i) +
+                                    " refers to point " + std::to_string(p) + ", outside [0, " +
+                                    std::to_string(np) + ")");
     }
   check_fields(d.cell_fields, d.lines.size() + d.polygons.size(), "cell");
   check_fields(d.point_fields, d.points.size(), "point");
@@ -148,9 +152,10 @@ void write_vtp(const std::string& path, const PolyData& d) {
   std::vector<double> xyz;
   xyz.reserve(3 * d.points.size());
   for (const Eigen::Vector3d& p : d.points) xyz.insert(xyz.end(), {p.x(), p.y(), p.z()});
-  std::string x = "<?xml version=\"1.0\"?>\n"
-                  "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
-                  "header_type=\"UInt64\">\n<PolyData>\n";
+  std::string x =
+      "<?xml version=\"1.0\"?>\n"
+      "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
+      "header_type=\"UInt64\">\n<PolyData>\n";
   x += "<Piece NumberOfPoints=\"" + std::to_string(d.points.size()) +
        "\" NumberOfVerts=\"0\" NumberOfLines=\"" + std::to_string(d.lines.size()) +
        "\" NumberOfStrips=\"0\" NumberOfPolys=\"" + std::to_string(d.polygons.size()) + "\">\n";
@@ -177,9 +182,10 @@ void write_vtp(const std::string& path, const PolyData& d) {
 }
 
 void write_pvd(const std::string& path, const std::vector<PvdEntry>& entries) {
-  std::string x = "<?xml version=\"1.0\"?>\n"
-                  "<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n"
-                  "<Collection>\n";
+  std::string x =
+      "<?xml version=\"1.0\"?>\n"
+      "<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n"
+      "<Collection>\n";
   for (const PvdEntry& e : entries)
     x += "<DataSet timestep=\"" + number(e.time) + "\" part=\"" + std::to_string(e.part) +
          "\" name=\"" + xml_escape(e.name) + "\" file=\"" + xml_escape(e.file) + "\"/>\n";

@@ -131,7 +131,7 @@ struct WakeFields {
 
 /// A session's surfaces and wakes at one time (Session::fields).
 struct Fields {
-  double time = 0;               ///< s
+  double time = 0;  ///< s
   std::uint64_t step_index = 0;
   std::vector<BodyFields> bodies;
   std::vector<WakeFields> wakes;

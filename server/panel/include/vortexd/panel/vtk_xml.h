@@ -39,10 +39,10 @@ namespace vortexd::panel {
 /// One PolyData piece: points, polylines and polygons, with per-cell and per-point arrays.
 struct PolyData {
   std::vector<Eigen::Vector3d> points;
-  std::vector<std::vector<int>> lines;         ///< polylines: point indices, >= 2 each
-  std::vector<std::array<int, 4>> polygons;    ///< 3 or 4 corners ([3] == -1: a triangle)
-  std::vector<VtkField> cell_fields;           ///< lines first, then polygons
-  std::vector<VtkField> point_fields;          ///< one value (or vector) per point
+  std::vector<std::vector<int>> lines;       ///< polylines: point indices, >= 2 each
+  std::vector<std::array<int, 4>> polygons;  ///< 3 or 4 corners ([3] == -1: a triangle)
+  std::vector<VtkField> cell_fields;         ///< lines first, then polygons
+  std::vector<VtkField> point_fields;        ///< one value (or vector) per point
 };
 
 /// Writes a binary (appended raw) VTK XML PolyData file.

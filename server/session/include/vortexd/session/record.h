@@ -6,7 +6,8 @@
 //   payload length (u64), payload, CRC-32 (IEEE 802.3, as zlib) of everything before it (u32).
 //   Integers little-endian; doubles as their IEEE-754 bits, so a decoded State is bit for bit
 //   the encoded one (rollback identity holds across a restart).
-// - Kinds: kSnapshot (a SessionSnapshot: panel State, mode amplitudes and rates, the last step's answer and
+// - Kinds: kSnapshot (a SessionSnapshot: panel State, mode amplitudes and rates, the last step's
+// answer and
 //   dt), kInfo (Info plus the owner, for listing a session without loading it), kRecipe (opaque
 //   bytes, e.g. a serialised CreateSessionRequest, plus the owner).
 // - decode_*() never trusts the input: a wrong magic, kind or version, a length that does not
@@ -18,8 +19,8 @@
 //   (never a silent misread). Older versions this daemon knows are read: version 1 (before the
 //   deformation rates) decodes with zero rates and no node velocities; versions 1 and 2 (before
 //   the second-order dphi/dt) decode with no dphi/dt history, so the first step after recovery
-//   is first order, as after a start. The test Durability.RecordLayoutMatchesEngineTypes fails when a
-//   panel type gains or loses a member, as a reminder to bump it.
+//   is first order, as after a start. The test Durability.RecordLayoutMatchesEngineTypes fails when
+//   a panel type gains or loses a member, as a reminder to bump it.
 #pragma once
 
 #include <cstdint>
