@@ -148,34 +148,8 @@ int shed_kutta_row(WakeState& wake, const WakeTopology& topo, double row_length,
 }
 
 void merge_far_wake(WakeState& wake, const WakeTopology& topo, int max_rows, WakeChange* change) {
-  const int S = wake.slots;
-  const int nseg = static_cast<int>(topo.segment_slots.size());
-  while (wake.rows() > std::max(max_rows, 2)) {
-    const int R = wake.rows();
-    // Panel rows merge; node row R-1 goes.
-    for (int s = 0; s < nseg; ++s) {
-      const auto c1 = wake_panel_corners(wake, topo, R - 2, s);
-      const auto c2 = wake_panel_corners(wake, topo, R - 1, s);
-      const PanelData p1 = make_panel(c1, 4), p2 = make_panel(c2, 4);
-      const double m1 = wake.strength[static_cast<std::size_t>(R - 2) * nseg + s];
-      const double m2 = wake.strength[static_cast<std::size_t>(R - 1) * nseg + s];
-      const PanelData merged = make_panel({c1[0], c1[1], c2[2], c2[3]}, 4);
-      const double area = p1.area + p2.area;
-      const double m = area > 0 ? (m1 * p1.area + m2 * p2.area) / area : 0.5 * (m1 + m2);
-      wake.strength[static_cast<std::size_t>(R - 2) * nseg + s] = m;
-      if (change) {
-        change->removed.push_back(p1);
-        change->removed_strength.push_back(m1);
-        change->removed.push_back(p2);
-        change->removed_strength.push_back(m2);
-        change->added.push_back(merged);
-        change->added_strength.push_back(m);
-      }
-    }
-    wake.strength.resize(static_cast<std::size_t>(R - 1) * nseg);
-    wake.nodes.erase(wake.nodes.begin() + static_cast<std::ptrdiff_t>(R - 1) * S,
-                     wake.nodes.begin() + static_cast<std::ptrdiff_t>(R) * S);
-  }
+  // Panel rows merge; node row R-1 goes.
+  while (wake.rows() > std::max(max_rows, 2)) merge_wake_rows(wake, topo, wake.rows() - 2, change);
 }
 
 }  // namespace vortexd::panel
